@@ -1,0 +1,29 @@
+//! The `physiinter` command-line tool: one subcommand per job, each in its own module under
+//! `src/bin/physiinter/`. Errors go to stderr with a non-zero exit code.
+
+use clap::{Parser, Subcommand};
+
+/// PhysiInter: two-person interaction generation and physical mapping.
+#[derive(Parser)]
+#[command(name = "physiinter", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    // Each subcommand: `Name(module::Args)`, handled in `main` below. Keep the list sorted.
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result: physiinter::Result<()> = match cli.command {};
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("physiinter: error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
