@@ -1,0 +1,1 @@
+"""PhysiInter training pipeline: dataset loading, model, losses, training and export."""
