@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod ffi;
 pub mod motion;
 pub mod skeleton;
 
