@@ -11,6 +11,7 @@
 
 pub mod error;
 pub mod ffi;
+pub mod generator;
 pub mod io;
 pub mod metrics;
 pub mod motion;

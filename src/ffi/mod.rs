@@ -27,6 +27,7 @@
 #![allow(clippy::missing_safety_doc)]
 
 pub mod boundary;
+pub mod clip;
 pub mod handle;
 pub mod status;
 pub mod version;
