@@ -15,6 +15,7 @@ pub mod generator;
 pub mod io;
 pub mod metrics;
 pub mod motion;
+pub mod render;
 pub mod skeleton;
 
 pub use error::{Error, Result};
