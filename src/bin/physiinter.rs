@@ -3,6 +3,11 @@
 
 use clap::{Parser, Subcommand};
 
+#[path = "physiinter/convert.rs"]
+mod convert;
+#[path = "physiinter/info.rs"]
+mod info;
+
 /// PhysiInter: two-person interaction generation and physical mapping.
 #[derive(Parser)]
 #[command(name = "physiinter", version, about)]
@@ -14,11 +19,18 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // Each subcommand: `Name(module::Args)`, handled in `main` below. Keep the list sorted.
+    /// Retarget BVH files (the persons of one clip) to the standard skeleton and write BVH.
+    Convert(convert::Args),
+    /// Print a JSON summary of BVH files loaded as one clip (persons, frames, fps, ...).
+    Info(info::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result: physiinter::Result<()> = match cli.command {};
+    let result: physiinter::Result<()> = match cli.command {
+        Command::Convert(a) => convert::run(a),
+        Command::Info(a) => info::run(a),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

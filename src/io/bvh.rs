@@ -538,6 +538,15 @@ pub fn parse_bvh(source_name: &str, text: &str) -> Result<Bvh> {
             data.push(v);
         }
         let n = data.len() - start;
+        if n < channels_total && lines.clone().all(|(_, l)| l.trim().is_empty()) {
+            return Err(parse_err(
+                src,
+                i + 1,
+                format!(
+                    "the file ends inside frame {f} of {frames} ({n} of {channels_total} values; truncated?)"
+                ),
+            ));
+        }
         if n != channels_total {
             return Err(parse_err(
                 src,

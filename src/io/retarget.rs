@@ -123,6 +123,17 @@ pub fn has_leading_tpose(bvh: &Bvh) -> bool {
     d01 > 0.2 * size && d01 > 10.0 * median
 }
 
+/// A header rate within 0.01 % of a whole number is that number (`Frame Time: .0083333` is
+/// 120 fps, not 120.0005).
+fn snap_fps(fps: f64) -> f32 {
+    let r = fps.round();
+    if r > 0.0 && ((fps - r) / r).abs() < 1e-4 {
+        r as f32
+    } else {
+        fps as f32
+    }
+}
+
 fn leg_length(map: &ResolvedMap, rest: &[Vec3]) -> f32 {
     let mut pts = vec![Vec3::ZERO; map.n_joints()];
     map.map_positions(rest, &mut pts);
@@ -140,7 +151,7 @@ fn prepare(bvh: &Bvh, opts: &ImportOptions, sk: &Skeleton) -> Result<Source> {
     let resolved = map.resolve(bvh)?;
     let fps = match opts.fps_override {
         Some(f) => check_fps(f, "fps_override")?,
-        None => check_fps(bvh.header_fps() as f32, &format!("the frame rate in {name}'s header"))?,
+        None => check_fps(snap_fps(bvh.header_fps()), &format!("the frame rate in {name}'s header"))?,
     };
     if bvh.frames() == 0 {
         return Err(Error::invalid(format!("{name} has no frames")));
