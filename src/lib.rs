@@ -9,6 +9,7 @@
 //! unless a clip says otherwise; quaternions in glam's `(x, y, z, w)` order.
 #![warn(missing_docs)]
 
+pub mod dataset;
 pub mod error;
 pub mod ffi;
 pub mod generator;
