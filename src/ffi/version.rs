@@ -48,4 +48,27 @@ mod tests {
         assert_eq!(s.to_str().unwrap(), crate::VERSION);
         assert_eq!(physiinter_abi_version(), PHYSIINTER_ABI_VERSION);
     }
+
+    /// The header's macros (written in cbindgen.toml) must equal these constants.
+    #[test]
+    fn header_macros_match_constants() {
+        let header = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/include/physiinter.h"));
+        let define = |name: &str| -> String {
+            let line = header
+                .lines()
+                .find(|l| l.split_whitespace().nth(1) == Some(name) && l.starts_with("#define"))
+                .unwrap_or_else(|| panic!("{name} missing from include/physiinter.h"));
+            line.split_whitespace().nth(2).unwrap().trim_matches('"').to_string()
+        };
+        assert_eq!(define("PHYSIINTER_VERSION_MAJOR"), PHYSIINTER_VERSION_MAJOR.to_string());
+        assert_eq!(define("PHYSIINTER_VERSION_MINOR"), PHYSIINTER_VERSION_MINOR.to_string());
+        assert_eq!(define("PHYSIINTER_VERSION_PATCH"), PHYSIINTER_VERSION_PATCH.to_string());
+        assert_eq!(define("PHYSIINTER_VERSION_STRING"), crate::VERSION);
+        assert_eq!(define("PHYSIINTER_ABI_VERSION"), PHYSIINTER_ABI_VERSION.to_string());
+        assert_eq!(define("PHYSIINTER_NUM_JOINTS"), crate::skeleton::NUM_JOINTS.to_string());
+        assert_eq!(
+            define("PHYSIINTER_NUM_BODY_JOINTS"),
+            crate::skeleton::NUM_BODY_JOINTS.to_string()
+        );
+    }
 }

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# The project's test command (README): setup, then every test. Fails on the first failure.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$root"
+step() { echo; echo "=== $*"; }
+
+step "setup"
+scripts/setup.sh
+source scripts/env.sh
+
+step "header: regenerate with the pinned cbindgen and compare with include/physiinter.h"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+cbindgen --quiet --config cbindgen.toml --output "$tmp/physiinter.h"
+if ! diff -u include/physiinter.h "$tmp/physiinter.h"; then
+    echo "include/physiinter.h is stale: run cbindgen --config cbindgen.toml --output include/physiinter.h" >&2
+    exit 1
+fi
+echo "header up to date"
+
+step "cargo test --all-targets (benches built, not run)"
+cargo test --all-targets --no-run 2>&1 | tee "$tmp/build.log" | grep -v "^\s*\(Compiling\|Executable\)" || true
+if grep -qE "^(warning|error)" "$tmp/build.log"; then
+    grep -E "^(warning|error)" -A6 "$tmp/build.log" >&2
+    echo "the build has warnings or errors (keep warnings at zero)" >&2
+    exit 1
+fi
+cargo test --lib --bins --tests --examples
+step "cargo test --doc"
+cargo test --doc
+step "cargo build --benches"
+cargo build --benches --quiet
+step "cargo doc (no warnings)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --lib --quiet
+
+step "C tests (tests/c/run.sh)"
+tests/c/run.sh
+
+echo
+echo "=== all tests passed"
