@@ -200,7 +200,7 @@ pub fn filmstrip(clip: &Clip, opts: &RenderOptions) -> Result<Pixmap> {
         })
         .collect();
     // Zoom: fit every panel's bodies (and their shadows) with a margin.
-    let (mut max_x, mut max_y) = (0.5f32, 0.5f32);
+    let (mut max_x, mut max_y) = (0.02f32, 0.02f32);
     for (k, &f) in idx.iter().enumerate() {
         for p in 0..np {
             for s in bodies.spheres(p, f) {
@@ -228,9 +228,14 @@ pub fn filmstrip(clip: &Clip, opts: &RenderOptions) -> Result<Pixmap> {
         let t = targets[k];
         draw_grid(&mut pm, &cam, t);
         // Shadows first, then persons far to near, each as an outline pass and a fill pass.
+        // Shadows: drawn opaque into a layer, composited translucent (no blotches where
+        // strokes overlap).
+        let mut shadow = Pixmap::new(w, h).ok_or_else(|| Error::invalid("panel too large"))?;
         for p in 0..np {
-            draw_shadow(&mut pm, &cam, t, bodies.joints(p, f));
+            draw_shadow(&mut shadow, &cam, t, bodies.joints(p, f));
         }
+        let sp = PixmapPaint { opacity: 0.22, ..PixmapPaint::default() };
+        pm.draw_pixmap(0, 0, shadow.as_ref(), &sp, Transform::identity(), None);
         let mut order: Vec<(usize, f32)> = (0..np)
             .map(|p| (p, cam.view(t, bodies.joints(p, f)[joint::PELVIS]).z))
             .collect();
@@ -333,7 +338,7 @@ fn draw_grid(pm: &mut Pixmap, cam: &Camera, t: Vec3) {
 }
 
 fn draw_shadow(pm: &mut Pixmap, cam: &Camera, t: Vec3, j: &[Vec3; NUM_JOINTS]) {
-    let p = paint([40, 40, 40], 40);
+    let p = paint([40, 40, 40], 255);
     for c in 1..NUM_JOINTS {
         let par = PARENTS[c] as usize;
         let a = Vec3::new(j[par].x, 0.0, j[par].z);
