@@ -5,8 +5,18 @@ use clap::{Parser, Subcommand};
 
 #[path = "physiinter/convert.rs"]
 mod convert;
+#[path = "physiinter/dataset.rs"]
+mod dataset;
 #[path = "physiinter/info.rs"]
 mod info;
+#[path = "physiinter/markers.rs"]
+mod markers;
+#[path = "physiinter/metrics.rs"]
+mod metrics;
+#[path = "physiinter/render.rs"]
+mod render;
+#[path = "physiinter/skeleton.rs"]
+mod skeleton;
 
 /// PhysiInter: two-person interaction generation and physical mapping.
 #[derive(Parser)]
@@ -21,15 +31,30 @@ enum Command {
     // Each subcommand: `Name(module::Args)`, handled in `main` below. Keep the list sorted.
     /// Retarget BVH files (the persons of one clip) to the standard skeleton and write BVH.
     Convert(convert::Args),
+    /// Build a training set (`dataset build SRC... -o data.npz [--raw]`).
+    Dataset(dataset::Args),
     /// Print a JSON summary of BVH files loaded as one clip (persons, frames, fps, ...).
     Info(info::Args),
+    /// Print the 67 surface markers (`markers --json`) used by the training losses.
+    Markers(markers::Args),
+    /// Print the physical metrics of BVH files loaded as one clip (`--json`, `--markdown`).
+    Metrics(metrics::Args),
+    /// Write a filmstrip PNG of BVH files loaded as one clip (`-o strip.png [--frames N]`).
+    Render(render::Args),
+    /// Print the standard skeleton (`skeleton --json`) for the training code.
+    Skeleton(skeleton::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result: physiinter::Result<()> = match cli.command {
         Command::Convert(a) => convert::run(a),
+        Command::Dataset(a) => dataset::run(a),
         Command::Info(a) => info::run(a),
+        Command::Markers(a) => markers::run(a),
+        Command::Metrics(a) => metrics::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Skeleton(a) => skeleton::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
