@@ -37,9 +37,10 @@ pub struct Args {
 struct Report {
     #[serde(flatten)]
     metrics: ClipMetrics,
-    /// Float over the clip's own foot-contact frames / over its other frames, mm.
-    float_contact_mm: f32,
-    float_flight_mm: f32,
+    /// Float over the clip's own foot-contact frames / over its other frames, mm (`None` when
+    /// the clip has no such frames).
+    float_contact_mm: Option<f32>,
+    float_flight_mm: Option<f32>,
     /// Share of frames with a hand within 5 cm of the other person (two or more persons).
     hand_contact_frames: Option<f32>,
     files: Vec<String>,
@@ -62,6 +63,9 @@ fn report(a: &Args) -> Result<Report> {
     let m = metrics::compute(&clip)?;
     let mask = metrics::contact_mask(&clip)?;
     let (fc, ff) = metrics::float_split_mm(&clip, &mask)?;
+    let n_contact = mask.iter().filter(|&&m| m).count();
+    let fc = (n_contact > 0).then_some(fc);
+    let ff = (n_contact < mask.len()).then_some(ff);
     let hand = if clip.persons() >= 2 {
         let h = metrics::hand_contact_mask(&clip)?;
         Some(h.iter().filter(|&&x| x).count() as f32 / h.len() as f32)
@@ -76,12 +80,16 @@ fn report(a: &Args) -> Result<Report> {
     Ok(Report { metrics: m, float_contact_mm: fc, float_flight_mm: ff, hand_contact_frames: hand, files })
 }
 
+fn opt1(v: Option<f32>) -> String {
+    v.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into())
+}
+
 fn markdown_row(r: &Report) -> String {
     let m = &r.metrics;
     let inter = m.interpenetration_cm3.map(|v| format!("{v:.1}")).unwrap_or_else(|| "–".into());
     let hand = r.hand_contact_frames.map(|v| format!("{:.0} %", v * 100.0)).unwrap_or_else(|| "–".into());
     format!(
-        "| {} | {} | {} @ {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {:.2} | {:.0} | {:.1} / {:.1} | {} |",
+        "| {} | {} | {} @ {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {:.2} | {:.0} | {} / {} | {} |",
         r.files.join(" + "),
         m.persons,
         m.frames,
@@ -94,8 +102,8 @@ fn markdown_row(r: &Report) -> String {
         inter,
         m.mpjpe_pos_rot_mm,
         m.jerk,
-        r.float_contact_mm,
-        r.float_flight_mm,
+        opt1(r.float_contact_mm),
+        opt1(r.float_flight_mm),
         hand
     )
 }
@@ -118,7 +126,12 @@ pub fn run(a: Args) -> Result<()> {
         println!("clip                 {}", r.files.join(" + "));
         println!("persons × frames     {} × {} @ {} fps", m.persons, m.frames, m.fps);
         println!("penetration          {:.2} mm", m.penetration_mm);
-        println!("float                {:.2} mm (contact frames {:.2}, other frames {:.2})", m.float_mm, r.float_contact_mm, r.float_flight_mm);
+        println!(
+            "float                {:.2} mm (contact frames {}, other frames {})",
+            m.float_mm,
+            opt1(r.float_contact_mm),
+            opt1(r.float_flight_mm)
+        );
         println!("foot contact         {:.2} mm", m.foot_contact_mm);
         println!("skate                {:.2} cm/s", m.skate_cm_s);
         println!("PFC                  {:.3}", m.pfc);
