@@ -276,6 +276,46 @@ fn export_then_import_reproduces_positions() {
 }
 
 #[test]
+fn joint_maps_load_from_files_and_apply_their_basis() {
+    let sk = Skeleton::standard();
+    let dir = tempfile::tempdir().unwrap();
+    let clip = load_bvh_clip(&[data("22_25"), data("23_25")], &ImportOptions::default()).unwrap();
+    let written = save_bvh_clip(&clip, &dir.path().join("t")).unwrap();
+    // The standard map with a basis turning the source a quarter turn about +Y.
+    let map_text = include_str!("../src/io/maps/standard.json")
+        .replace("\"scale\": 1.0,", "\"scale\": 1.0, \"basis\": [[0, 0, 1], [0, 1, 0], [-1, 0, 0]],");
+    let map_path = dir.path().join("turned.json");
+    std::fs::write(&map_path, &map_text).unwrap();
+    let map = JointMap::from_file(&map_path).unwrap();
+    let rot = glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+    assert!((map.basis * Vec3::X - rot * Vec3::X).length() < 1e-6);
+    let turned = load_bvh_clip(&written, &ImportOptions { joint_map: Some(map), ..ImportOptions::default() }).unwrap();
+    let mut worst = 0.0f32;
+    for p in 0..2 {
+        for f in 0..clip.frames() {
+            let a = clip.fk_positions(&sk, p, f);
+            let b = turned.fk_positions(&sk, p, f);
+            for j in 0..a.len() {
+                worst = worst.max((rot * a[j] - b[j]).length());
+            }
+        }
+    }
+    assert!(worst < 1e-3, "rotated import differs by {worst} m");
+    // The CLI takes the same file.
+    let out = cli().arg("info").args(&written).arg("--joint-map").arg(&map_path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["import"]["files"][0]["joint_map"], "standard");
+    // A broken map file is an error naming the file, in Rust and in the CLI.
+    std::fs::write(&map_path, "{\"name\": \"x\"}").unwrap();
+    let e = JointMap::from_file(&map_path).unwrap_err().to_string();
+    assert!(e.contains("turned.json") && e.contains("scale"), "{e}");
+    let out = cli().arg("info").args(&written).arg("--joint-map").arg(&map_path).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("turned.json"));
+}
+
+#[test]
 fn bad_inputs_give_clear_errors() {
     let real = text("22_25");
     let opts = ImportOptions::default();

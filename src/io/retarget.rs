@@ -253,8 +253,7 @@ pub fn retarget_with_report(files: &[Bvh], opts: &ImportOptions) -> Result<(Clip
         for v in &mut s.positions {
             *v *= scale;
         }
-        let c = Clip::from_positions(&sk, s.report.source_fps, s.n_joints, std::slice::from_ref(&s.positions))
-            .map_err(|e| Error::invalid(format!("{}: {e}", s.report.source)))?;
+        let c = Clip::from_positions(&sk, s.report.source_fps, s.n_joints, std::slice::from_ref(&s.positions))?;
         // Source feet: the points the map gives for the ankles and toes.
         let n = s.n_joints;
         let gaps: Vec<f32> = (0..c.frames())
