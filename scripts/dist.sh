@@ -84,5 +84,5 @@ CM
 
 install -m 644 README.md "$prefix/share/physiinter/"
 mkdir -p "$prefix/share/physiinter/samples"
-cp -r samples/c samples/cpp "$prefix/share/physiinter/samples/"
+for s in samples/c samples/cpp; do [[ -d "$s" ]] && cp -r "$s" "$prefix/share/physiinter/samples/"; done
 echo "$prefix"

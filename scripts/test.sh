@@ -37,5 +37,8 @@ RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --lib --quiet
 step "C tests (tests/c/run.sh)"
 tests/c/run.sh
 
+step "hosts: samples, C++ wrapper, SDK layout, Python package, Blender add-on (tests/hosts/run.sh)"
+tests/hosts/run.sh
+
 echo
 echo "=== all tests passed"

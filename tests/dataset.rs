@@ -38,10 +38,11 @@ fn build_is_deterministic_and_writes_consistent_arrays() {
     let srcs = vec![d.path().to_path_buf()];
     let a = dataset::build(&srcs, &raw(), None).unwrap();
     let b = dataset::build(&srcs, &raw(), None).unwrap();
-    // 1 real pair + 2 composed (2 singles, each with the other) , each mirrored
-    assert_eq!(a.samples.len(), 6);
-    assert_eq!(a.samples.iter().filter(|s| s.composed).count(), 4);
-    assert_eq!(a.samples.iter().filter(|s| s.mirrored).count(), 3);
+    // 1 real pair + 2 composed (2 singles, each with the other), each mirrored, all swapped
+    assert_eq!(a.samples.len(), 12);
+    assert_eq!(a.samples.iter().filter(|s| s.composed).count(), 8);
+    assert_eq!(a.samples.iter().filter(|s| s.mirrored).count(), 6);
+    assert_eq!(a.samples.iter().filter(|s| s.swapped).count(), 6);
     let out = tempfile::tempdir().unwrap();
     let (pa, pb) = (out.path().join("a.npz"), out.path().join("b.npz"));
     a.write_npz(&pa).unwrap();
@@ -82,7 +83,7 @@ fn mapping_is_required_unless_raw_and_failures_are_dropped() {
             .map(|(i, c)| if i == 0 { Err("fell over".to_string()) } else { Ok(c.clone()) })
             .collect::<Vec<_>>()
     };
-    let opts = BuildOptions { mirror: false, ..Default::default() };
+    let opts = BuildOptions { mirror: false, swap: false, ..Default::default() };
     let ds = dataset::build(&srcs, &opts, Some(&map)).unwrap();
     assert_eq!(ds.dropped.len(), 1);
     assert_eq!(ds.dropped[0].1, "fell over");
@@ -142,7 +143,7 @@ fn deepmimic_dir(a_frames: usize, b_frames: usize) -> tempfile::TempDir {
 fn deepmimic_clips_compose_and_short_clips_are_rejected() {
     let ok = deepmimic_dir(40, 30);
     let ds = dataset::build(&[ok.path().to_path_buf()], &raw(), None).unwrap();
-    assert_eq!(ds.samples.len(), 4); // a|b and b|a, each mirrored
+    assert_eq!(ds.samples.len(), 8); // a|b and b|a, each mirrored, all swapped
     assert!(ds.samples.iter().all(|s| s.clip.frames() == 30));
     let short = deepmimic_dir(40, 10);
     let e = dataset::build(&[short.path().to_path_buf()], &raw(), None).unwrap_err().to_string();
@@ -168,7 +169,7 @@ fn interhuman_layout_is_read() {
     }
     // and it builds into samples
     let ds = dataset::build(&[root], &raw(), None).unwrap();
-    assert_eq!(ds.samples.len(), 4);
+    assert_eq!(ds.samples.len(), 8);
     assert!(ds.samples.iter().all(|s| s.source == "interhuman"));
 }
 

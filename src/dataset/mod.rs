@@ -43,6 +43,8 @@ pub struct BuildOptions {
     pub interhuman_fps: f32,
     /// Also write a left/right mirrored copy of every sample (flag `mirrored`).
     pub mirror: bool,
+    /// Also write a role-swapped copy (persons exchanged, re-canonicalized; flag `swapped`).
+    pub swap: bool,
 }
 
 impl Default for BuildOptions {
@@ -54,6 +56,7 @@ impl Default for BuildOptions {
             compose_per_clip: 3,
             interhuman_fps: 30.0,
             mirror: true,
+            swap: true,
         }
     }
 }
@@ -67,7 +70,8 @@ pub struct Sample {
     pub source: String,
     /// The motion, 2 persons.
     pub clip: Clip,
-    /// Captions (not yet mirrored: the trainer swaps left/right words for mirrored samples).
+    /// Captions (not yet mirrored or role-swapped: the trainer swaps left/right and
+    /// first/second person words for flagged samples).
     pub captions: Vec<String>,
     /// Built from two single-person clips placed in a relation.
     pub composed: bool,
@@ -77,6 +81,8 @@ pub struct Sample {
     pub mapped: bool,
     /// A left/right mirrored copy.
     pub mirrored: bool,
+    /// A role-swapped copy (person A and B exchanged; captions not yet swapped).
+    pub swapped: bool,
 }
 
 /// A built dataset.
@@ -246,6 +252,7 @@ pub fn build(sources: &[PathBuf], opts: &BuildOptions, map: Option<&MapFn>) -> R
                 relation: String::new(),
                 mapped: false,
                 mirrored: false,
+                swapped: false,
             });
         }
     }
@@ -272,6 +279,7 @@ pub fn build(sources: &[PathBuf], opts: &BuildOptions, map: Option<&MapFn>) -> R
                     relation: rel.name().into(),
                     mapped: false,
                     mirrored: false,
+                swapped: false,
                 });
             }
         }
@@ -314,6 +322,17 @@ pub fn build(sources: &[PathBuf], opts: &BuildOptions, map: Option<&MapFn>) -> R
         }
         samples.extend(mirrored);
     }
+    if opts.swap {
+        let mut swapped = Vec::with_capacity(samples.len());
+        for s in &samples {
+            let mut m = s.clone();
+            m.clip = ops::canonicalize(&sk, &ops::swap_persons(&s.clip)?)?;
+            m.name = format!("{}~swap", s.name);
+            m.swapped = true;
+            swapped.push(m);
+        }
+        samples.extend(swapped);
+    }
     if samples.is_empty() {
         return Err(Error::Simulation("physical mapping failed on every clip".into()));
     }
@@ -351,7 +370,7 @@ impl Dataset {
 
     /// The npz arrays: `motion` f32 [N, 2, F, 264] (zero-padded), `mask` u8 [N, F], `lengths`
     /// i32 [N], `names`, `sources`, `relations`, `captions` (one string per sample, captions
-    /// separated by newlines), `composed`, `mapped`, `mirrored` u8 [N], `mean`, `std` f32 [264],
+    /// separated by newlines), `composed`, `mapped`, `mirrored`, `swapped` u8 [N], `mean`, `std` f32 [264],
     /// `dropped` (name: reason).
     pub fn arrays(&self) -> Result<Vec<(&'static str, NpyArray)>> {
         let n = self.samples.len();
@@ -385,6 +404,7 @@ impl Dataset {
             ("composed", flags(&|s| s.composed)?),
             ("mapped", flags(&|s| s.mapped)?),
             ("mirrored", flags(&|s| s.mirrored)?),
+            ("swapped", flags(&|s| s.swapped)?),
             ("mean", NpyArray::f32(&[FEATURE_DIM], &self.mean)?),
             ("std", NpyArray::f32(&[FEATURE_DIM], &self.std)?),
             ("dropped", NpyArray::strings(&dropped)),

@@ -9,7 +9,8 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[2]
-sys.path.insert(0, str(HERE.parent))  # the package from the source tree unless installed
+if not os.environ.get("PHYSIINTER_PYTEST_INSTALLED"):
+    sys.path.insert(0, str(HERE.parent))  # the package from the source tree
 
 import physiinter  # noqa: E402
 

@@ -119,6 +119,14 @@ def test_library_search_order(repo, tmp_path):
     r = _probe({}, repo, tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip().endswith(("release/" + N.LIB_NAME, "debug/" + N.LIB_NAME))
-    c = N.candidates()
-    assert c[0].parent == (repo / "bindings" / "python" / "physiinter").resolve()
+    # a copy of the package with the library next to it (the dist / Blender layout) uses that
+    import shutil
+    pkg = tmp_path / "site" / "physiinter"
+    shutil.copytree(N.Path(N.__file__).resolve().parent, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.so"))
+    shutil.copy(real, pkg / N.LIB_NAME)
+    env = {k: v for k, v in os.environ.items() if k != "PHYSIINTER_LIB"}
+    code = "import sys; sys.path.insert(0, %r); import physiinter; print(physiinter.native().path)" % str(pkg.parent)
+    r = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str((pkg / N.LIB_NAME).resolve())
     assert N.candidates("/x/y.so") == [N.Path("/x/y.so")]

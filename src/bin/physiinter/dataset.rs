@@ -4,6 +4,8 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use std::io::Write as _;
+
 use clap::{Args as ClapArgs, Subcommand};
 use physiinter::dataset::{self, BuildOptions};
 use physiinter::Result;
@@ -49,6 +51,9 @@ struct BuildArgs {
     /// Do not add mirrored copies.
     #[arg(long)]
     no_mirror: bool,
+    /// Do not add role-swapped copies.
+    #[arg(long)]
+    no_swap: bool,
 }
 
 /// Runs `physiinter dataset`.
@@ -67,6 +72,7 @@ fn build(b: BuildArgs) -> Result<()> {
         compose_per_clip: b.compose,
         interhuman_fps: b.interhuman_fps,
         mirror: !b.no_mirror,
+        swap: !b.no_swap,
     };
     let ds = dataset::build(&b.sources, &opts, None)?;
     let build_s = t0.elapsed().as_secs_f64();
@@ -80,6 +86,7 @@ fn build(b: BuildArgs) -> Result<()> {
         "samples": ds.samples.len(),
         "composed": count(&|s| s.composed),
         "mirrored": count(&|s| s.mirrored),
+        "swapped": count(&|s| s.swapped),
         "mapped": count(&|s| s.mapped),
         "frames_total": ds.samples.iter().map(|s| s.clip.frames()).sum::<usize>(),
         "max_frames": ds.max_frames(),
@@ -87,6 +94,6 @@ fn build(b: BuildArgs) -> Result<()> {
         "build_seconds": build_s,
         "total_seconds": t0.elapsed().as_secs_f64(),
     });
-    println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
+    let _ = writeln!(std::io::stdout(), "{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
     Ok(())
 }

@@ -1,6 +1,8 @@
 //! `physiinter skeleton --json`: print the standard skeleton (names, parents, rest offsets,
 //! rest positions, mirror pairs, the 264-d layout) for the Python training code.
 
+use std::io::Write as _;
+
 use clap::Args as ClapArgs;
 use physiinter::motion::clip::{FEATURE_DIM, POS_OFFSET, ROT_OFFSET, VEL_OFFSET};
 use physiinter::skeleton::{Skeleton, FOOT_JOINTS, MIRROR, NUM_BODY_JOINTS};
@@ -31,6 +33,6 @@ pub fn run(_a: Args) -> Result<()> {
                    "rotation_6d_order": "first two columns of the local rotation matrix, column by column"},
         "conventions": "metres; Y up; rest pose faces +Z with the body's left on +X; pos[j] = pos[parent] + global[parent] * offset[j]; global[j] = global[parent] * local[j]",
     });
-    println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    let _ = writeln!(std::io::stdout(), "{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     Ok(())
 }

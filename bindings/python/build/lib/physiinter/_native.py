@@ -1,0 +1,332 @@
+"""The native library: finding and loading libphysiinter, the C structs, and the prototype
+(argtypes/restype) of every exported function, checked against the library at load."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import sys
+import threading
+from ctypes import (
+    CFUNCTYPE,
+    POINTER,
+    Structure,
+    c_char,
+    c_char_p,
+    c_float,
+    c_size_t,
+    c_uint8,
+    c_uint32,
+    c_uint64,
+    c_void_p,
+)
+from pathlib import Path
+from typing import Optional
+
+from .errors import LibraryNotFoundError, StructSizeError
+
+#: The ABI version these bindings were written for (the header's PHYSIINTER_ABI_VERSION).
+ABI_VERSION = 1
+#: Joints per frame in every per-joint array (22 body joints + 2 hands).
+NUM_JOINTS = 24
+#: Body joints of the motion representation.
+NUM_BODY_JOINTS = 22
+
+status_t = c_uint32
+
+# ---------------------------------------------------------------- opaque handle types
+# Distinct ctypes types per handle, so passing a generator where a clip is expected raises
+# ctypes.ArgumentError instead of reaching the library.
+
+
+class physiinter_clip(Structure):
+    """Opaque clip handle."""
+
+
+class physiinter_generator(Structure):
+    """Opaque generator handle."""
+
+
+class physiinter_job(Structure):
+    """Opaque job handle."""
+
+
+class physiinter_report(Structure):
+    """Opaque report handle."""
+
+
+# ---------------------------------------------------------------- plain-data structs
+
+
+class physiinter_bvh_options(Structure):
+    _fields_ = [
+        ("struct_size", c_uint32),
+        ("fps_override", c_float),
+        ("target_fps", c_float),
+        ("calibrate_floor", c_uint8),
+        ("reserved", c_uint8 * 3),
+    ]
+
+
+class physiinter_generator_config(Structure):
+    _fields_ = [
+        ("struct_size", c_uint32),
+        ("threads", c_uint32),
+        ("model_dir", c_char_p),
+        ("ort_library", c_char_p),
+    ]
+
+
+class physiinter_request(Structure):
+    _fields_ = [
+        ("struct_size", c_uint32),
+        ("persons", c_uint32),
+        ("text", c_char_p),
+        ("seconds", c_float),
+        ("frames", c_uint32),
+        ("seed", c_uint64),
+        ("steps", c_uint32),
+        ("guidance", c_float),
+        ("physics", c_uint8),
+        ("reconstruction", c_uint8),
+        ("reserved", c_uint8 * 6),
+    ]
+
+
+class physiinter_progress(Structure):
+    _fields_ = [
+        ("struct_size", c_uint32),
+        ("stage", c_uint32),
+        ("step", c_uint32),
+        ("total_steps", c_uint32),
+        ("fraction", c_float),
+    ]
+
+
+#: The progress callback type of physiinter_generate.
+progress_fn = CFUNCTYPE(c_uint8, POINTER(physiinter_progress), c_void_p)
+
+# Values of physiinter_progress.stage and physiinter_request.reconstruction.
+STAGE_QUEUED, STAGE_TEXT, STAGE_DENOISE, STAGE_POST, STAGE_PHYSICS, STAGE_DONE = range(6)
+STAGE_NAMES = {0: "queued", 1: "text", 2: "denoise", 3: "post", 4: "physics", 5: "done"}
+RECONSTRUCT_POSITIONS, RECONSTRUCT_ROTATIONS = 0, 1
+
+# ---------------------------------------------------------------- prototypes
+# name -> (restype, [argtypes]). Every function of include/physiinter.h must be here (a test
+# parses the header and checks). Functions the loaded library lacks stay unbound; calling them
+# raises NotImplementedError (an older library).
+
+_P = POINTER
+_szp = _P(c_size_t)
+PROTOTYPES = {
+    "physiinter_status_message": (status_t, [c_uint32, _P(c_char), c_size_t, _szp]),
+    "physiinter_last_error_message": (status_t, [_P(c_char), c_size_t, _szp]),
+    "physiinter_version": (c_char_p, []),
+    "physiinter_abi_version": (c_uint32, []),
+    # clip
+    "physiinter_bvh_options_default": (status_t, [_P(physiinter_bvh_options)]),
+    "physiinter_clip_load_bvh": (
+        status_t,
+        [_P(c_char_p), c_size_t, _P(physiinter_bvh_options), _P(_P(physiinter_clip))],
+    ),
+    "physiinter_clip_save_bvh": (status_t, [_P(physiinter_clip), c_char_p, _szp]),
+    "physiinter_clip_persons": (status_t, [_P(physiinter_clip), _P(c_uint32)]),
+    "physiinter_clip_frames": (status_t, [_P(physiinter_clip), _P(c_uint32)]),
+    "physiinter_clip_fps": (status_t, [_P(physiinter_clip), _P(c_float)]),
+    "physiinter_clip_positions": (status_t, [_P(physiinter_clip), _P(c_float), c_size_t, _szp]),
+    "physiinter_clip_rotations": (status_t, [_P(physiinter_clip), _P(c_float), c_size_t, _szp]),
+    "physiinter_clip_free": (None, [_P(physiinter_clip)]),
+    # generator
+    "physiinter_generator_config_default": (status_t, [_P(physiinter_generator_config)]),
+    "physiinter_generator_new": (
+        status_t,
+        [_P(physiinter_generator_config), _P(_P(physiinter_generator))],
+    ),
+    "physiinter_request_default": (status_t, [_P(physiinter_request)]),
+    "physiinter_generate": (
+        status_t,
+        [
+            _P(physiinter_generator),
+            _P(physiinter_request),
+            progress_fn,
+            c_void_p,
+            _P(_P(physiinter_clip)),
+            _P(_P(physiinter_report)),
+        ],
+    ),
+    "physiinter_generate_submit": (
+        status_t,
+        [_P(physiinter_generator), _P(physiinter_request), _P(_P(physiinter_job))],
+    ),
+    "physiinter_job_poll": (status_t, [_P(physiinter_job), _P(physiinter_progress), _P(c_uint8)]),
+    "physiinter_job_cancel": (status_t, [_P(physiinter_job)]),
+    "physiinter_job_take": (
+        status_t,
+        [_P(physiinter_job), _P(_P(physiinter_clip)), _P(_P(physiinter_report))],
+    ),
+    "physiinter_job_wait": (
+        status_t,
+        [_P(physiinter_job), _P(_P(physiinter_clip)), _P(_P(physiinter_report))],
+    ),
+    "physiinter_job_free": (None, [_P(physiinter_job)]),
+    "physiinter_report_json": (status_t, [_P(physiinter_report), _P(c_char), c_size_t, _szp]),
+    "physiinter_report_free": (None, [_P(physiinter_report)]),
+    "physiinter_generator_last_error": (
+        status_t,
+        [_P(physiinter_generator), _P(c_char), c_size_t, _szp],
+    ),
+    "physiinter_generator_free": (None, [_P(physiinter_generator)]),
+}
+
+#: Options structs checked at load: (ctypes struct, name of its *_default function).
+#: The library's size is read from a `physiinter_<struct>_size()` export if it has one, else
+#: from the `struct_size` its `*_default()` writes (the library's own sizeof).
+STRUCTS = [
+    (physiinter_bvh_options, "physiinter_bvh_options_default"),
+    (physiinter_generator_config, "physiinter_generator_config_default"),
+    (physiinter_request, "physiinter_request_default"),
+]
+
+
+def library_struct_size(lib: ctypes.CDLL, cls: type, default_fn: str) -> int:
+    """The size the loaded library has for struct `cls` (see STRUCTS)."""
+    short = cls.__name__[len("physiinter_"):]
+    size_fn = getattr(lib, f"physiinter_{short}_size", None) if _has(lib, f"physiinter_{short}_size") else None
+    if size_fn is not None:
+        size_fn.restype = c_size_t
+        size_fn.argtypes = []
+        return int(size_fn())
+    # Write the defaults into an oversized buffer: the library stores sizeof(T) first.
+    buf = (c_uint8 * 4096)()
+    fn = getattr(lib, default_fn)
+    fn.restype = status_t
+    fn.argtypes = [c_void_p]
+    st = fn(ctypes.cast(buf, c_void_p))
+    if st != 0:
+        raise StructSizeError(f"{default_fn} failed with status {st}")
+    return int(c_uint32.from_buffer(buf).value)
+
+
+def check_struct_size(lib: ctypes.CDLL, cls: type, default_fn: str) -> None:
+    """Raise StructSizeError if the library's size of `cls` differs from the ctypes one."""
+    theirs = library_struct_size(lib, cls, default_fn)
+    ours = ctypes.sizeof(cls)
+    if theirs != ours:
+        raise StructSizeError(
+            f"struct {cls.__name__}: the native library has {theirs} bytes, these bindings "
+            f"{ours} bytes -- the bindings do not match the library (rebuild or reinstall one "
+            f"of them); refusing to load"
+        )
+
+
+def _has(lib: ctypes.CDLL, name: str) -> bool:
+    try:
+        getattr(lib, name)
+        return True
+    except AttributeError:
+        return False
+
+
+# ---------------------------------------------------------------- finding the library
+
+_LIB_NAMES = {"linux": "libphysiinter.so", "darwin": "libphysiinter.dylib", "win32": "physiinter.dll"}
+LIB_NAME = _LIB_NAMES.get(sys.platform, "libphysiinter.so")
+
+
+def _repo_candidates() -> list:
+    """target/release and target/debug of a source checkout above this package or the cwd."""
+    out = []
+    starts = [Path(__file__).resolve().parent, Path.cwd().resolve()]
+    seen = set()
+    for start in starts:
+        for d in [start, *start.parents]:
+            if d in seen:
+                continue
+            seen.add(d)
+            if (d / "Cargo.toml").is_file() and (d / "include" / "physiinter.h").is_file():
+                target = Path(os.environ.get("CARGO_TARGET_DIR", d / "target"))
+                out += [target / "release" / LIB_NAME, target / "debug" / LIB_NAME]
+                break
+    return out
+
+
+def candidates(path: Optional[str] = None) -> list:
+    """Where the library is looked for, in order: `path`, $PHYSIINTER_LIB, next to this
+    package, then a source checkout's target/release and target/debug."""
+    c = []
+    if path:
+        return [Path(path)]
+    env = os.environ.get("PHYSIINTER_LIB")
+    if env:
+        return [Path(env)]
+    c.append(Path(__file__).resolve().parent / LIB_NAME)
+    c += _repo_candidates()
+    return c
+
+
+class Native:
+    """The loaded library with every prototype bound (one per process, see `native()`)."""
+
+    def __init__(self, path: Optional[str] = None):
+        tried = candidates(path)
+        found = next((p for p in tried if p.is_file()), None)
+        if found is None:
+            raise LibraryNotFoundError(
+                "libphysiinter not found; tried: " + ", ".join(str(p) for p in tried)
+                + " (pass a path, set PHYSIINTER_LIB, or `cargo build --release`)"
+            )
+        self.path = str(found.resolve())
+        self.lib = ctypes.CDLL(self.path)
+        self.missing = []
+        for name, (res, args) in PROTOTYPES.items():
+            if not _has(self.lib, name):
+                self.missing.append(name)
+                continue
+            f = getattr(self.lib, name)
+            f.restype = res
+            f.argtypes = args
+            setattr(self, name[len("physiinter_"):], f)
+        if "physiinter_abi_version" in self.missing:
+            raise LibraryNotFoundError(f"{self.path} is not a PhysiInter library")
+        abi = self.lib.physiinter_abi_version()
+        if abi != ABI_VERSION:
+            raise LibraryNotFoundError(
+                f"{self.path} has ABI version {abi}, these bindings need {ABI_VERSION}"
+            )
+        for cls, default_fn in STRUCTS:
+            if default_fn not in self.missing:
+                check_struct_size(self.lib, cls, default_fn)
+        self.version = self.lib.physiinter_version().decode()
+        # physiinter_progress is written by the library: its size is checked on each callback.
+
+    def has(self, name: str) -> bool:
+        """Whether the loaded library exports `physiinter_<name>`."""
+        return hasattr(self, name)
+
+    def __getattr__(self, name):
+        # Only reached for names not bound in __init__.
+        full = "physiinter_" + name
+        if full in PROTOTYPES:
+            raise NotImplementedError(f"the loaded library ({self.__dict__.get('path')}) has no {full}")
+        raise AttributeError(name)
+
+
+_native: Optional[Native] = None
+_lock = threading.Lock()
+
+
+def load(path: Optional[str] = None) -> Native:
+    """Load the library (once per process). `path` overrides the search; a second call with a
+    different path after the library is loaded raises."""
+    global _native
+    with _lock:
+        if _native is None:
+            _native = Native(path)
+        elif path and Path(path).resolve() != Path(_native.path):
+            raise RuntimeError(f"physiinter is already loaded from {_native.path}")
+        return _native
+
+
+def native() -> Native:
+    """The loaded library (loading it with the default search on first use)."""
+    return _native if _native is not None else load()
