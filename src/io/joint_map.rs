@@ -253,7 +253,7 @@ impl JointMap {
     /// standard joint none of whose source aliases is in the file.
     pub fn resolve(&self, bvh: &Bvh) -> Result<ResolvedMap> {
         let mut points = Vec::with_capacity(self.n_joints());
-        for j in 0..self.n_joints() {
+        for (j, std_name) in JOINT_NAMES.iter().enumerate().take(self.n_joints()) {
             let src = self.joints[j].as_ref().ok_or_else(|| invalid(&self.name, "hand joints incomplete"))?;
             let find = |names: &[String]| -> Result<usize> {
                 names.iter().find_map(|n| find_joint(bvh, n)).ok_or_else(|| {
@@ -261,7 +261,7 @@ impl JointMap {
                         &self.name,
                         format!(
                             "standard joint '{}' maps to {:?}, none of which is a joint of {} (its joints: {})",
-                            JOINT_NAMES[j],
+                            std_name,
                             names,
                             bvh.source_name,
                             joint_list(bvh)

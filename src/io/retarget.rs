@@ -307,9 +307,9 @@ pub fn retarget_with_report(files: &[Bvh], opts: &ImportOptions) -> Result<(Clip
     let bias: Vec<f32> = sources.iter().map(|s| s.report.feet_bias_m).collect();
     let floor = if opts.calibrate_floor {
         let mut lows = Vec::with_capacity(clip.persons() * clip.frames());
-        for p in 0..clip.persons() {
+        for (p, b) in bias.iter().enumerate() {
             for f in 0..clip.frames() {
-                lows.push(lowest_foot(&clip.positions(p, f), &FOOT_JOINTS) + bias[p]);
+                lows.push(lowest_foot(&clip.positions(p, f), &FOOT_JOINTS) + b);
             }
         }
         lows.sort_by(f32::total_cmp);
