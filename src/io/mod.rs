@@ -3,7 +3,7 @@
 //!
 //! - [`bvh`]: the parser and the source skeleton's forward kinematics.
 //! - [`joint_map`]: joint maps as data (`src/io/maps/*.json`, built in; or a user file).
-//! - [`retarget`]: source files → a [`Clip`] on the standard skeleton.
+//! - [`retarget`](mod@retarget): source files → a [`Clip`] on the standard skeleton.
 //! - [`export`]: a [`Clip`] → BVH text / files.
 //!
 //! Several files given together are the persons of one clip, recorded in one world frame.
