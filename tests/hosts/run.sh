@@ -202,7 +202,7 @@ if [[ -z "${SKIP_BLENDER:-}" ]]; then
             PHYSIINTER_BLENDER_ZIP="$zip" \
             blender -b --factory-startup --python-exit-code 1 --python "$t" >"$out/$(basename "$t").log" 2>&1 \
             || { cat "$out/$(basename "$t").log"; echo "hosts: Blender test $t failed" >&2; exit 1; }
-        grep -E "bone heads|made physical|ALL BLENDER" "$out/$(basename "$t").log" | sed 's/^/   /'
+        grep -E "bone heads|hand-off|armatures ->|made physical|ALL BLENDER" "$out/$(basename "$t").log" | sed 's/^/   /'
     done
 fi
 echo

@@ -4,7 +4,6 @@ transform), and selected armatures' animation out to BVH files the library reads
 
 import math
 import os
-import types
 
 import bpy
 import numpy as np
@@ -147,12 +146,80 @@ def action_frame_range(obj, scene):
 
 
 def export_bvh(obj, path, frame_start, frame_end):
-    """Write `obj`'s animation (armature space: the original BVH/library axes) as BVH."""
-    from io_anim_bvh import export_bvh as exp
+    """Write `obj`'s evaluated animation as BVH in library space (Y up; the object's own
+    transform applied), frames `frame_start..frame_end` at the scene rate: one ROOT per
+    armature, offsets from the rest bone heads, rotations as ZYX Euler channels. Works for
+    any armature (the library's joint maps recognise the skeleton by its joint names)."""
+    scene = bpy.context.scene
+    bones = obj.data.bones
+    roots = [b for b in bones if b.parent is None]
+    if not roots:
+        raise ValueError(f"armature {obj.name} has no bones")
+    root = max(roots, key=lambda b: len(b.children_recursive))
+    order = []  # depth-first, children in armature order: the order of the channels
 
-    ctx = types.SimpleNamespace(object=obj, scene=bpy.context.scene)
-    exp.write_armature(ctx, path, frame_start=frame_start, frame_end=frame_end,
-                       global_scale=1.0, rotate_mode="NATIVE", root_transform_only=False)
+    def walk(b):
+        order.append(b)
+        for c in b.children:
+            walk(c)
+
+    walk(root)
+    # armature space -> library space (Y up), with the object's transform
+    A = Y_UP_TO_Z_UP.inverted() @ obj.matrix_world
+    A_lin = A.to_3x3()
+    A_rot = A_lin.normalized()
+    rest_rot = {b.name: b.matrix_local.to_3x3().normalized() for b in order}
+
+    lines = ["HIERARCHY"]
+
+    def write(b, depth):
+        ind = "\t" * depth
+        off = A_lin @ (b.head_local - b.parent.head_local) if b.parent else Vector((0.0, 0.0, 0.0))
+        lines.append(f"{ind}{'ROOT' if b.parent is None else 'JOINT'} {b.name}")
+        lines.append(f"{ind}{{")
+        lines.append(f"{ind}\tOFFSET {off.x:.6f} {off.y:.6f} {off.z:.6f}")
+        if b.parent is None:
+            lines.append(f"{ind}\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation")
+        else:
+            lines.append(f"{ind}\tCHANNELS 3 Zrotation Yrotation Xrotation")
+        kids = list(b.children)
+        for c in kids:
+            write(c, depth + 1)
+        if not kids:
+            tail = A_lin @ (b.tail_local - b.head_local)
+            lines.append(f"{ind}\tEnd Site")
+            lines.append(f"{ind}\t{{")
+            lines.append(f"{ind}\t\tOFFSET {tail.x:.6f} {tail.y:.6f} {tail.z:.6f}")
+            lines.append(f"{ind}\t}}")
+        lines.append(f"{ind}}}")
+
+    write(root, 0)
+    n = frame_end - frame_start + 1
+    fps = scene.render.fps / scene.render.fps_base
+    lines += ["MOTION", f"Frames: {n}", f"Frame Time: {1.0 / fps:.8f}"]
+    prev_frame = scene.frame_current
+    A_rot_inv = A_rot.inverted()
+    try:
+        for f in range(frame_start, frame_end + 1):
+            scene.frame_set(f)
+            glob = {}
+            vals = []
+            for b in order:
+                pb = obj.pose.bones[b.name]
+                # global rotation relative to the rest pose, in library space
+                d = A_rot @ (pb.matrix.to_3x3().normalized() @ rest_rot[b.name].inverted()) @ A_rot_inv
+                glob[b.name] = d
+                local = d if b.parent is None else glob[b.parent.name].inverted() @ d
+                e = local.to_euler("XYZ")  # matrix = Rz Ry Rx, i.e. channels Z Y X
+                if b.parent is None:
+                    t = A @ pb.head
+                    vals += [t.x, t.y, t.z]
+                vals += [math.degrees(e.z), math.degrees(e.y), math.degrees(e.x)]
+            lines.append(" ".join(f"{v:.6f}" for v in vals))
+    finally:
+        scene.frame_set(prev_frame)
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write("\n".join(lines) + "\n")
     return path
 
 

@@ -96,6 +96,16 @@ scene.frame_set(F)
 b = arms[0].matrix_world @ arms[0].pose.bones["left_wrist"].head
 assert (a - b).length > 1e-3
 
+# the way back (what "Make physical" sends the library): the armatures exported as BVH and
+# loaded by the library reproduce the generated clip
+d = armature.temp_dir()
+back = pi.Clip.load_bvh(armature.bvh_paths_for(arms, d), target_fps=None, calibrate_floor=False)
+armature.remove_dir(d)
+assert back.shape == (P, F) and abs(back.fps - ref.fps) < 1e-3, (back.shape, back.fps)
+back_err = float(abs(back.positions() - pos).max())
+print(f"armatures -> BVH -> library vs generated clip: max error {back_err * 1000:.3f} mm")
+assert back_err < 2e-3, back_err
+
 # 3. cancel: a long generation is cancelled, nothing is added
 s.seconds = 10.0
 n_colls = len(bpy.data.collections)
