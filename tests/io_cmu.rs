@@ -465,3 +465,59 @@ fn cli_info_and_convert() {
         assert!(out.stdout.is_empty(), "{args:?}: wrote to stdout");
     }
 }
+
+/// Blender's own BVH importer (run headless when `blender` is on PATH) reads an exported file
+/// to the same joint positions. Skipped, with a note, where Blender is not installed.
+#[test]
+fn exported_bvh_imports_in_blender() {
+    let Ok(which) = Command::new("sh").args(["-c", "command -v blender"]).output() else { return };
+    if !which.status.success() {
+        eprintln!("blender not installed: skipping the Blender import check");
+        return;
+    }
+    let sk = Skeleton::standard();
+    let dir = tempfile::tempdir().unwrap();
+    let clip = load_bvh_clip(&[data("20_11")], &ImportOptions::default()).unwrap();
+    let bvh = save_bvh_clip(&clip, &dir.path().join("b")).unwrap().remove(0);
+    let script = dir.path().join("check.py");
+    std::fs::write(
+        &script,
+        r#"import sys, builtins
+import bpy
+from io_anim_bvh import import_bvh
+if sys.version_info >= (3, 11):  # Blender 3.4's importer opens with 'rU' (gone in Python 3.11)
+    import_bvh.open = lambda f, mode="r", *a, **k: builtins.open(f, mode.replace("U", ""), *a, **k)
+path = sys.argv[sys.argv.index("--") + 1]
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.import_anim.bvh(filepath=path, axis_forward='-Z', axis_up='Y', global_scale=1.0, use_fps_scale=False)
+arm = [o for o in bpy.context.scene.objects if o.type == 'ARMATURE'][0]
+for f in range(0, 58, 7):
+    bpy.context.scene.frame_set(bpy.context.scene.frame_start + f)
+    for pb in arm.pose.bones:
+        w = arm.matrix_world @ pb.head
+        print("POS", f, pb.name, repr(w.x), repr(w.z), repr(-w.y))
+"#,
+    )
+    .unwrap();
+    let out = Command::new("blender")
+        .args(["-b", "--factory-startup", "-noaudio", "--python"])
+        .arg(&script)
+        .arg("--")
+        .arg(&bvh)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let mut n = 0;
+    let mut worst = 0.0f32;
+    for line in stdout.lines().filter(|l| l.starts_with("POS ")) {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        let f: usize = w[1].parse().unwrap();
+        let j = sk.index_of(w[2]).unwrap_or_else(|| panic!("Blender bone {} is not a standard joint", w[2]));
+        let p = Vec3::new(w[3].parse().unwrap(), w[4].parse().unwrap(), w[5].parse().unwrap());
+        worst = worst.max((p - clip.fk_positions(&sk, 0, f)[j]).length());
+        n += 1;
+    }
+    assert_eq!(n, 9 * 24, "Blender printed {n} positions:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    eprintln!("Blender import: max joint error {:.4} mm over {n} joints", worst * 1e3);
+    assert!(worst < 1e-3, "Blender reads the export {worst} m off");
+}
