@@ -132,12 +132,56 @@ enum physiinter_status
 typedef uint32_t physiinter_status;
 #endif // __cplusplus
 
+// Which part of a generation runs (`physiinter_progress.stage`; 32-bit).
+enum physiinter_stage
+#ifdef __cplusplus
+  : uint32_t
+#endif // __cplusplus
+ {
+    // Queued (a job that has not started).
+    PHYSIINTER_STAGE_QUEUED = 0,
+    // Encoding the prompt.
+    PHYSIINTER_STAGE_TEXT = 1,
+    // Denoising (`step` of `total_steps`).
+    PHYSIINTER_STAGE_DENOISE = 2,
+    // Building the clip.
+    PHYSIINTER_STAGE_POST = 3,
+    // Physical mapping.
+    PHYSIINTER_STAGE_PHYSICS = 4,
+    // Finished (successfully, failed or cancelled).
+    PHYSIINTER_STAGE_DONE = 5,
+};
+#ifndef __cplusplus
+typedef uint32_t physiinter_stage;
+#endif // __cplusplus
+
 // A motion clip: persons × frames on the standard 24-joint skeleton.
 //
 // Shared and read-only: a `const physiinter_clip*` may be used from several threads at once.
 // Created by `physiinter_clip_load_bvh` (and by other areas' functions that return clips);
 // released with `physiinter_clip_free`.
 typedef struct physiinter_clip physiinter_clip;
+
+// A loaded model bundle (ONNX sessions, text encoder).
+//
+// Shared and thread-safe: one `const physiinter_generator*` may be used from several threads
+// at once (calls serialize only inside ONNX Runtime's sessions). Created by
+// `physiinter_generator_new`, released with `physiinter_generator_free`; jobs keep the
+// generator alive until they are freed. Keeps its own last error text
+// (`physiinter_generator_last_error`), the message of the most recent failed generation on it.
+typedef struct physiinter_generator physiinter_generator;
+
+// A generation running on a worker thread (`physiinter_generate_submit`).
+//
+// Shared and thread-safe: poll, cancel and take from any thread. Released with
+// `physiinter_job_free`, which cancels an unfinished job and waits for its worker (at most one
+// denoising step).
+typedef struct physiinter_job physiinter_job;
+
+// The report of one generation (timings, steps, warnings, metrics) — read it as JSON with
+// `physiinter_report_json`. Shared, read-only, thread-safe; released with
+// `physiinter_report_free`.
+typedef struct physiinter_report physiinter_report;
 
 // Options for `physiinter_clip_load_bvh`. Initialise with `physiinter_bvh_options_default`,
 // then change fields; `struct_size` must stay `sizeof(physiinter_bvh_options)`.
@@ -155,6 +199,76 @@ typedef struct physiinter_bvh_options {
     // Must be zero.
     uint8_t reserved[3];
 } physiinter_bvh_options;
+
+// Options for `physiinter_generator_new`. Initialise with
+// `physiinter_generator_config_default`, then change fields.
+typedef struct physiinter_generator_config {
+    // `sizeof(physiinter_generator_config)`; lets the struct grow in later versions.
+    uint32_t struct_size;
+    // Intra-op threads per ONNX session; 0 = the number of cores, at most 8 (default).
+    uint32_t threads;
+    // Model bundle folder (UTF-8 path, borrowed for the call); NULL = `$PHYSIINTER_MODEL`,
+    // else the repository's `models/default` (default NULL).
+    const char *model_dir;
+    // ONNX Runtime shared library, an absolute path; NULL = `$PHYSIINTER_ORT_LIB`, else
+    // `.ort/libonnxruntime.so` from `scripts/setup.sh` (default NULL). The runtime is loaded
+    // once per process: a later generator naming another library file fails with
+    // `PHYSIINTER_MODEL_ERROR`.
+    const char *ort_library;
+} physiinter_generator_config;
+
+// One generation request. Initialise with `physiinter_request_default`, then set `text` and
+// whatever else differs.
+typedef struct physiinter_request {
+    // `sizeof(physiinter_request)`.
+    uint32_t struct_size;
+    // Persons in the clip: 0 = the model's count (default); 1..the model's count keeps the
+    // first persons.
+    uint32_t persons;
+    // The prompt, UTF-8, NUL-terminated, borrowed for the call (`physiinter_generate_submit`
+    // copies it). Required; empty or blank text is `PHYSIINTER_INVALID_ARGUMENT`. Prompts
+    // longer than the text encoder's token limit are truncated with a warning in the report.
+    const char *text;
+    // Length in seconds, used when `frames` is 0; 0 = 5 s (default).
+    float seconds;
+    // Length in frames at the model's fps; 0 = use `seconds` (default).
+    uint32_t frames;
+    // Noise seed; the same request with the same seed gives the same clip (default 0).
+    uint64_t seed;
+    // DDIM steps; 0 = the model's default (default).
+    uint32_t steps;
+    // Classifier-free guidance scale; negative = the model's default (default -1).
+    float guidance;
+    // 1 = run the physical mapping on the result (default), 0 = skip it.
+    uint8_t physics;
+    // How the clip is built from the model's raw prediction: 0 = from the predicted joint
+    // positions (IK, then FK on the standard skeleton; default), 1 = from the predicted local
+    // rotations and root position (FK).
+    uint8_t from_rotations;
+    // Must be zero.
+    uint8_t reserved[6];
+} physiinter_request;
+
+// Progress of a generation.
+typedef struct physiinter_progress {
+    // `sizeof(physiinter_progress)` (set by the library).
+    uint32_t struct_size;
+    // Current stage.
+    physiinter_stage stage;
+    // Denoising steps done.
+    uint32_t step;
+    // Denoising steps in total.
+    uint32_t total_steps;
+    // Overall fraction done, 0..1.
+    float fraction;
+} physiinter_progress;
+
+// Progress callback of `physiinter_generate`: return 1 to continue, 0 to cancel (the call
+// then returns `PHYSIINTER_CANCELLED` before the next denoising step). Runs on the thread
+// that called `physiinter_generate`, before each stage and after every denoising step;
+// `progress` is valid during the call only. It must not unwind (throw) into the library.
+typedef uint8_t (*physiinter_progress_fn)(const struct physiinter_progress *progress,
+                                          void *user_data);
 
 #ifdef __cplusplus
 extern "C" {
@@ -232,6 +346,95 @@ physiinter_status physiinter_clip_rotations(const struct physiinter_clip *clip,
 // Release the caller's reference to `clip`. NULL is a no-op. Thread-safe (the clip is freed
 // when the last reference goes).
 void physiinter_clip_free(const struct physiinter_clip *clip);
+
+// Write the default generator configuration into `*out` (`struct_size` set, `threads` 0,
+// `model_dir` and `ort_library` NULL). Thread-safe.
+physiinter_status physiinter_generator_config_default(struct physiinter_generator_config *out);
+
+// Load the ONNX Runtime library (once per process) and the model bundle. `config` may be NULL
+// for the defaults. On success `*out_generator` receives a new generator (free it with
+// `physiinter_generator_free`). A missing or wrong runtime library, or a missing or invalid
+// bundle, gives `PHYSIINTER_MODEL_ERROR` with the reason in the last error text. Takes about
+// a second; thread-safe.
+physiinter_status physiinter_generator_new(const struct physiinter_generator_config *config,
+                                           const struct physiinter_generator **out_generator);
+
+// Write the default request into `*out` (`struct_size` set, `text` NULL, 5 s, the model's
+// persons, steps and guidance, seed 0, physics on, `from_rotations` 0).
+// Thread-safe.
+physiinter_status physiinter_request_default(struct physiinter_request *out);
+
+// Generate one clip, blocking the calling thread. `progress` (may be NULL) is called on this
+// thread with `user_data`; returning 0 cancels (`PHYSIINTER_CANCELLED`). On success
+// `*out_clip` receives the clip (free with `physiinter_clip_free`) and, if `out_report` is not
+// NULL, `*out_report` the report (free with `physiinter_report_free`). Bad requests give
+// `PHYSIINTER_INVALID_ARGUMENT` / `PHYSIINTER_LIMIT_EXCEEDED`; the generator stays usable
+// after any failure. Thread-safe: several threads may generate on one generator.
+physiinter_status physiinter_generate(const struct physiinter_generator *generator,
+                                      const struct physiinter_request *request,
+                                      physiinter_progress_fn progress,
+                                      void *user_data,
+                                      const struct physiinter_clip **out_clip,
+                                      const struct physiinter_report **out_report);
+
+// Start a generation on a new worker thread and return at once with `*out_job` (free it with
+// `physiinter_job_free`). The request (including its text) is copied. Request errors that can
+// be seen at once (NULL or non-UTF-8 text, bad enum values) are returned here; all others
+// come from `physiinter_job_take`. Thread-safe.
+physiinter_status physiinter_generate_submit(const struct physiinter_generator *generator,
+                                             const struct physiinter_request *request,
+                                             const struct physiinter_job **out_job);
+
+// The job's progress (`*out_progress`) and whether it has finished (`*out_finished`, 1 or 0;
+// may be NULL). Never blocks; thread-safe.
+physiinter_status physiinter_job_poll(const struct physiinter_job *job,
+                                      struct physiinter_progress *out_progress,
+                                      uint8_t *out_finished);
+
+// Ask the job to stop: it ends with `PHYSIINTER_CANCELLED` before its next denoising step.
+// Idempotent; never blocks; thread-safe.
+physiinter_status physiinter_job_cancel(const struct physiinter_job *job);
+
+// Take a finished job's result: `*out_clip` (and `*out_report` if not NULL) as in
+// `physiinter_generate`, or the job's error (`PHYSIINTER_CANCELLED` for a cancelled job).
+// An unfinished job gives `PHYSIINTER_INVALID_ARGUMENT` ("not finished") without waiting;
+// the result can be taken once. Thread-safe.
+physiinter_status physiinter_job_take(const struct physiinter_job *job,
+                                      const struct physiinter_clip **out_clip,
+                                      const struct physiinter_report **out_report);
+
+// Block until the job finishes, then take its result as `physiinter_job_take` does.
+// Thread-safe (another thread may cancel meanwhile).
+physiinter_status physiinter_job_wait(const struct physiinter_job *job,
+                                      const struct physiinter_clip **out_clip,
+                                      const struct physiinter_report **out_report);
+
+// Release the job. An unfinished job is cancelled and this call waits for its worker (at most
+// one denoising step, or the current post-processing stage). NULL is a no-op.
+void physiinter_job_free(const struct physiinter_job *job);
+
+// Copy the report as one JSON object (UTF-8; keys as in `physiinter generate --json`:
+// `steps`, `frames`, `persons`, `timings`, `warnings`, `text_info`, …) into `buf`, with the
+// copy-out convention of `physiinter_status_message`. Thread-safe.
+physiinter_status physiinter_report_json(const struct physiinter_report *report,
+                                         char *buf,
+                                         size_t len,
+                                         size_t *out_written);
+
+// Release a report. NULL is a no-op.
+void physiinter_report_free(const struct physiinter_report *report);
+
+// Copy the message of the most recent failed generation on this generator (blocking or job)
+// into `buf` (copy-out convention of `physiinter_status_message`); empty if none failed.
+// Thread-safe.
+physiinter_status physiinter_generator_last_error(const struct physiinter_generator *generator,
+                                                  char *buf,
+                                                  size_t len,
+                                                  size_t *out_written);
+
+// Release the caller's reference to the generator. NULL is a no-op. Jobs still running keep
+// the model loaded until they are freed.
+void physiinter_generator_free(const struct physiinter_generator *generator);
 
 // The library version as a static NUL-terminated string `"MAJOR.MINOR.PATCH"`.
 // Never NULL; never free it. Thread-safe.

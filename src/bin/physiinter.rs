@@ -7,6 +7,8 @@ use clap::{Parser, Subcommand};
 mod convert;
 #[path = "physiinter/dataset.rs"]
 mod dataset;
+#[path = "physiinter/generate.rs"]
+mod generate;
 #[path = "physiinter/info.rs"]
 mod info;
 #[path = "physiinter/markers.rs"]
@@ -33,6 +35,8 @@ enum Command {
     Convert(convert::Args),
     /// Build a training set (`dataset build SRC... -o data.npz [--raw]`).
     Dataset(dataset::Args),
+    /// Generate a two-person interaction from text (`generate "TEXT" -o OUT_PREFIX`).
+    Generate(generate::Args),
     /// Print a JSON summary of BVH files loaded as one clip (persons, frames, fps, ...).
     Info(info::Args),
     /// Print the 67 surface markers (`markers --json`) used by the training losses.
@@ -50,6 +54,7 @@ fn main() -> std::process::ExitCode {
     let result: physiinter::Result<()> = match cli.command {
         Command::Convert(a) => convert::run(a),
         Command::Dataset(a) => dataset::run(a),
+        Command::Generate(a) => generate::run(a),
         Command::Info(a) => info::run(a),
         Command::Markers(a) => markers::run(a),
         Command::Metrics(a) => metrics::run(a),

@@ -28,6 +28,7 @@
 
 pub mod boundary;
 pub mod clip;
+pub mod generator;
 pub mod handle;
 pub mod status;
 pub mod version;

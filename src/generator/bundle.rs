@@ -178,6 +178,12 @@ impl Manifest {
         if self.frames_per_token == 0 || self.frames_per_token > 64 {
             return e(format!("frames_per_token {} is out of range", self.frames_per_token));
         }
+        if self.max_frames % self.frames_per_token != 0 {
+            return e(format!(
+                "max_frames {} is not a multiple of frames_per_token {}",
+                self.max_frames, self.frames_per_token
+            ));
+        }
         if self.min_frames == 0 || self.min_frames > self.max_frames || self.max_frames > 100_000 {
             return e(format!(
                 "frame range {}..={} is invalid",
