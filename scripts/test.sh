@@ -40,5 +40,10 @@ tests/c/run.sh
 step "hosts: samples, C++ wrapper, SDK layout, Python package, Blender add-on (tests/hosts/run.sh)"
 tests/hosts/run.sh
 
+step "training: loss unit tests (pytest training/tests) + smoke pipeline (training/smoke.sh)"
+cargo build --quiet --bin physiinter
+PHYSIINTER_BIN="$root/target/debug/physiinter" python3 -m pytest -q training/tests
+PHYSIINTER_BIN="$root/target/debug/physiinter" training/smoke.sh
+
 echo
 echo "=== all tests passed"
