@@ -258,6 +258,8 @@ def main(argv=None) -> None:
     ap.add_argument("--guidance", type=float, default=3.5)
     ap.add_argument("--text-precision", choices=["int8", "fp32"], default="int8")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--text-encoder-dir", help="reuse text_encoder.onnx + tokenizer.json (+ report.json) "
+                    "from an earlier export instead of exporting again")
     a = ap.parse_args(argv)
     t0 = time.time()
     out = Path(a.out)
@@ -297,7 +299,14 @@ def main(argv=None) -> None:
         extra["random_weights"] = True
     model.eval()
     err = export_denoiser(model, str(out / "denoiser.onnx"), seed=a.seed)
-    text_report = export_text_encoder(out, int8=a.text_precision == "int8")
+    if a.text_encoder_dir:
+        src = Path(a.text_encoder_dir)
+        for f in ("text_encoder.onnx", "tokenizer.json"):
+            shutil.copyfile(src / f, out / f)
+        rep = src / "report.json"
+        text_report = json.loads(rep.read_text()) if rep.exists() else {"reused_from": str(src)}
+    else:
+        text_report = export_text_encoder(out, int8=a.text_precision == "int8")
     extra["export"] = {"denoiser_max_abs_error": err, "denoiser_parameters": count_parameters(model),
                        "text_encoder": text_report}
     write_manifest(out, name=name, cfg=cfg, mean=mean, std=std, license=lic, provenance=prov,
