@@ -15,9 +15,9 @@ def _binary() -> str:
     env = os.environ.get("PHYSIINTER_BIN")
     if env:
         return env
-    for p in (ROOT / "target/release/physiinter", ROOT / "target/debug/physiinter"):
-        if p.exists():
-            return str(p)
+    found = [p for p in (ROOT / "target/release/physiinter", ROOT / "target/debug/physiinter") if p.exists()]
+    if found:  # the most recently built one (a stale release build must not shadow a fresh debug one)
+        return str(max(found, key=lambda p: p.stat().st_mtime))
     raise FileNotFoundError("physiinter binary not found (cargo build, or set PHYSIINTER_BIN)")
 
 

@@ -1,0 +1,67 @@
+"""Evaluates a bundle through the library's runtime: `physiinter generate --json` on a set of
+prompts and seeds, with and without physical mapping; writes a JSON with the mean metrics,
+timings and a Markdown table (used by the model card).
+
+    python3 -m training.evaluate models/physiinter-default --out eval.json [--seeds 2] [--seconds 4]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .ablation import PROMPTS_GENERIC, run
+from .skeleton import ROOT, _binary
+
+KEYS = ["raw_pos_rot_mpjpe_mm", "mpjpe_pos_rot_mm", "penetration_mm", "float_mm", "skate_cm_s",
+        "interpenetration_cm3", "jerk"]
+PROMPTS = PROMPTS_GENERIC + ["two people do jumping jacks in sync", "two people give each other a high five and walk on",
+                             "two people side by side: the first person runs forward, the second person walks forward"]
+
+
+def evaluate(bundle: str, prompts, seeds: int, seconds: float, physics: bool) -> dict:
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, p in enumerate(prompts):
+            for s in range(seeds):
+                cmd = [_binary(), "generate", p, "--seconds", str(seconds), "--seed", str(s), "--json",
+                       "--model", bundle, "-o", f"{tmp}/g{i}_{s}"]
+                if not physics:
+                    cmd.append("--no-physics")
+                j = json.loads(run(cmd, cwd=ROOT))
+                m = dict(j["after"] if physics else j["before"])
+                m["raw_pos_rot_mpjpe_mm"] = j.get("raw_pos_rot_mpjpe_mm", float("nan"))
+                m["seconds_wall"] = j.get("seconds_wall", float("nan"))
+                rows.append(m)
+    return {k: float(np.mean([r[k] for r in rows if k in r])) for k in KEYS + ["seconds_wall"]} | {"n": len(rows)}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("bundle")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--seconds", type=float, default=4.0)
+    ap.add_argument("--no-physics-only", action="store_true")
+    a = ap.parse_args(argv)
+    res = {"raw": evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, False)}
+    if not a.no_physics_only:
+        res["physics"] = evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, True)
+    hdr = "| output | pos-vs-rot MPJPE of the raw model output (mm) | MPJPE pos-vs-rot of the clip (mm) | Penetration (mm) | Float (mm) | Skate (cm/s) | Interpenetration (cm³) | jerk (m/s³) | wall s / clip |"
+    lines = [f"`python3 -m training.evaluate {a.bundle} --seeds {a.seeds} --seconds {a.seconds:g}`: {len(PROMPTS)} prompts × "
+             f"{a.seeds} seeds, {a.seconds:g} s clips, through `physiinter generate --json` (this 2-core machine).", "",
+             hdr, "|---|---|---|---|---|---|---|---|---|"]
+    for k, v in res.items():
+        label = "physics on (product default)" if k == "physics" else "physics off (`--no-physics`)"
+        lines.append(f"| {label} | " + " | ".join(f"{v[x]:.1f}" for x in KEYS) + f" | {v['seconds_wall']:.2f} |")
+    res["text"] = "\n".join(lines)
+    res["prompts"] = PROMPTS
+    Path(a.out).write_text(json.dumps(res, indent=1))
+    print(res["text"])
+
+
+if __name__ == "__main__":
+    main()
