@@ -21,10 +21,16 @@ echo "header up to date"
 
 step "cargo test --all-targets (benches built, not run)"
 cargo test --all-targets --no-run 2>&1 | tee "$tmp/build.log" | grep -v "^\s*\(Compiling\|Executable\)" || true
-if grep -qE "^(warning|error)" "$tmp/build.log"; then
-    grep -E "^(warning|error)" -A6 "$tmp/build.log" >&2
-    echo "the build has warnings or errors (keep warnings at zero)" >&2
+if grep -qE "^error" "$tmp/build.log"; then
+    grep -E "^error" -A8 "$tmp/build.log" >&2
+    echo "the build failed" >&2
     exit 1
+fi
+warnings=0
+if grep -qE "^warning" "$tmp/build.log"; then
+    warnings=1
+    grep -E "^warning" -A6 "$tmp/build.log" >&2
+    echo "the build has warnings (keep warnings at zero): the run continues, then fails" >&2
 fi
 cargo test --lib --bins --tests --examples
 step "cargo test --doc"
@@ -46,4 +52,8 @@ PHYSIINTER_BIN="$root/target/debug/physiinter" python3 -m pytest -q training/tes
 PHYSIINTER_BIN="$root/target/debug/physiinter" training/smoke.sh
 
 echo
+if [[ "$warnings" == 1 ]]; then
+    echo "=== all tests passed, but the build has warnings (see above): failing" >&2
+    exit 1
+fi
 echo "=== all tests passed"
