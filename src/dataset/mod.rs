@@ -368,10 +368,10 @@ impl Dataset {
         self.samples.iter().map(|s| s.clip.frames()).max().unwrap_or(0)
     }
 
-    /// The npz arrays: `motion` f32 [N, 2, F, 264] (zero-padded), `mask` u8 [N, F], `lengths`
-    /// i32 [N], `names`, `sources`, `relations`, `captions` (one string per sample, captions
-    /// separated by newlines), `composed`, `mapped`, `mirrored`, `swapped` u8 [N], `mean`, `std` f32 [264],
-    /// `dropped` (name: reason).
+    /// The npz arrays: `motion` f32 `[N, 2, F, 264]` (zero-padded), `mask` u8 `[N, F]`,
+    /// `lengths` i32 `[N]`, `names`, `sources`, `relations`, `captions` (one string per sample,
+    /// captions separated by newlines), `composed`, `mapped`, `mirrored`, `swapped` u8 `[N]`,
+    /// `mean`, `std` f32 `[264]`, `dropped` (name: reason).
     pub fn arrays(&self) -> Result<Vec<(&'static str, NpyArray)>> {
         let n = self.samples.len();
         let f = self.max_frames();
