@@ -177,3 +177,216 @@ pub fn run(a: Args) -> Result<()> {
     }
     Ok(())
 }
+
+/// Arguments of `physiinter bench generate`.
+#[derive(ClapArgs, Debug)]
+pub struct BenchArgs {
+    /// Model bundle folder (default: $PHYSIINTER_MODEL, else models/default).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// InterGen-sized random denoiser bundle for the ratio (from `python3 -m training.export
+    /// --random --intergen --out models/intergen-random`); skipped when missing.
+    #[arg(long, default_value = "models/intergen-random")]
+    pub intergen: PathBuf,
+    /// ONNX Runtime library (default: $PHYSIINTER_ORT_LIB, else .ort/libonnxruntime.so).
+    #[arg(long)]
+    pub ort_lib: Option<PathBuf>,
+    /// Intra-op threads (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Clip length, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f32,
+    /// Timed repetitions of the full generation (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub reps: usize,
+    /// Skip the physical mapping in the timed generations.
+    #[arg(long)]
+    pub no_physics: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Peak resident set size of this process (`VmHWM` from /proc/self/status), MiB.
+fn peak_rss_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[v.len() / 2]
+}
+
+/// Run `physiinter bench generate`.
+pub fn bench(a: BenchArgs) -> Result<()> {
+    let model_dir = a.model.clone().unwrap_or_else(physiinter::generator::default_model_dir);
+    let t = Instant::now();
+    let rt = physiinter::generator::runtime::load(a.ort_lib.as_deref())?;
+    let runtime_ms = t.elapsed().as_secs_f64() * 1e3;
+    let cfg = GeneratorConfig { model_dir: model_dir.clone(), ort_library: a.ort_lib.clone(), threads: a.threads };
+    let gen = Generator::new(&cfg)?;
+    let load_ms = gen.load_seconds() * 1e3;
+    let m = gen.manifest().clone();
+
+    // Text encoding: distinct prompts, so that the cache does not answer.
+    let mut text_ms = Vec::new();
+    for i in 0..7 {
+        let r = Request {
+            frames: Some(m.min_frames),
+            steps: Some(1),
+            physics: false,
+            ..Request::new(format!("two people greet each other, variant {i}"))
+        };
+        let (_, rep) = gen.generate(&r, |_| true)?;
+        text_ms.push(rep.timings.text_ms);
+    }
+    let text_ms = median(&mut text_ms);
+
+    // The full clip: default steps and guidance, physics unless disabled; a warm-up first.
+    let req = Request {
+        seconds: Some(a.seconds),
+        physics: !a.no_physics,
+        seed: 1,
+        ..Request::new("two people shake hands and then one pushes the other away")
+    };
+    gen.generate(&Request { seed: 0, ..req.clone() }, |_| true)?;
+    let (mut total, mut step, mut denoise, mut post, mut physics, mut text_in_total) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut last = None;
+    for k in 0..a.reps.max(1) {
+        // A new prompt each time, so each total includes a real text encoding.
+        let r = Request { text: format!("{} ({k})", req.text), seed: k as u64, ..req.clone() };
+        let t = Instant::now();
+        let (clip, rep) = gen.generate(&r, |_| true)?;
+        total.push(t.elapsed().as_secs_f64() * 1e3);
+        step.push(rep.timings.per_step_ms);
+        denoise.push(rep.timings.denoise_ms);
+        post.push(rep.timings.post_ms);
+        physics.push(rep.timings.physics_ms);
+        text_in_total.push(rep.timings.text_ms);
+        last = Some((clip, rep));
+    }
+    let (clip, rep) = last.expect("at least one repetition");
+    let peak_mib = peak_rss_mib();
+    let metrics = physiinter::metrics::compute(&clip)?;
+    let step_ms = median(&mut step);
+
+    // One denoising step of the InterGen-sized denoiser through the same runtime.
+    let intergen = if a.intergen.join("manifest.json").is_file() {
+        let threads = if a.threads == 0 {
+            std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8)
+        } else {
+            a.threads
+        };
+        let t = Instant::now();
+        let b = physiinter::generator::Bundle::open(&rt, &a.intergen, threads)?;
+        let load = t.elapsed().as_secs_f64() * 1e3;
+        let im = &b.manifest;
+        let frames = (((a.seconds * im.fps).round() as usize).div_ceil(im.frames_per_token) * im.frames_per_token)
+            .min(im.max_frames);
+        let text = vec![0.05f32; im.text_encoder.dim];
+        let mut times = Vec::new();
+        for rep in 0..3 {
+            let ts = [im.diffusion.train_steps - 1];
+            let spec = physiinter::generator::sampler::SampleSpec {
+                persons: im.persons,
+                frames,
+                text: &text,
+                guidance: im.sampler.guidance_scale,
+                timesteps: &ts,
+                alphas_cumprod: &im.diffusion.alphas_cumprod,
+                seed: rep,
+            };
+            let t = Instant::now();
+            physiinter::generator::sampler::sample(&b.denoiser, &im.denoiser, &spec, &mut |_, _| true)?;
+            if rep > 0 {
+                times.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        let ms = median(&mut times);
+        Some(serde_json::json!({
+            "bundle": a.intergen.display().to_string(),
+            "frames": frames,
+            "load_ms": load,
+            "step_ms": ms,
+            "ratio_step": ms / step_ms,
+            "clip_50_steps_s": ms * 50.0 / 1e3,
+            "ratio_clip_50_steps_vs_ours": (ms * 50.0) / median(&mut denoise.clone()),
+            "peak_rss_mib_after": peak_rss_mib(),
+        }))
+    } else {
+        None
+    };
+
+    let j = serde_json::json!({
+        "model": m.name,
+        "model_dir": model_dir.display().to_string(),
+        "ort_version": rt.version,
+        "threads": a.threads,
+        "runtime_init_ms": runtime_ms,
+        "model_load_ms": load_ms,
+        "text_encode_ms": text_ms,
+        "seconds": a.seconds,
+        "persons": rep.persons,
+        "frames": rep.frames,
+        "steps": rep.steps,
+        "guidance": rep.guidance,
+        "physics": rep.physics,
+        "reps": a.reps.max(1),
+        "total_ms": median(&mut total),
+        "per_step_ms": step_ms,
+        "denoise_ms": median(&mut denoise),
+        "post_ms": median(&mut post),
+        "physics_ms": median(&mut physics),
+        "text_in_total_ms": median(&mut text_in_total),
+        "peak_rss_mib": peak_mib,
+        "metrics": metrics,
+        "raw_pos_rot_mpjpe_mm": rep.raw_pos_rot_mpjpe_mm,
+        "intergen": intergen,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&j).map_err(|e| Error::Runtime(e.to_string()))?);
+    } else {
+        println!("generator benchmark: {} ({} fps), ONNX Runtime {}", m.name, m.fps, rt.version);
+        println!("  runtime init       {runtime_ms:8.1} ms");
+        println!("  model load         {load_ms:8.1} ms (bundle: manifest, tokenizer, 2 sessions)");
+        println!("  text encoding      {text_ms:8.2} ms (median, uncached)");
+        println!(
+            "  {:.0} s clip: {} persons x {} frames, {} steps, guidance {}, physics {}",
+            a.seconds, rep.persons, rep.frames, rep.steps, rep.guidance, rep.physics
+        );
+        println!("  per denoising step {step_ms:8.2} ms");
+        println!("  total              {:8.1} ms (median of {})", j["total_ms"].as_f64().unwrap_or(f64::NAN), a.reps.max(1));
+        println!(
+            "    denoise {:.1} ms, build {:.1} ms, physics {:.1} ms, text {:.1} ms",
+            j["denoise_ms"].as_f64().unwrap_or(f64::NAN),
+            j["post_ms"].as_f64().unwrap_or(f64::NAN),
+            j["physics_ms"].as_f64().unwrap_or(f64::NAN),
+            j["text_in_total_ms"].as_f64().unwrap_or(f64::NAN)
+        );
+        if let Some(p) = peak_mib {
+            println!("  peak RSS (VmHWM)   {p:8.1} MiB");
+        }
+        match &j["intergen"] {
+            serde_json::Value::Null => println!(
+                "  InterGen-sized step: skipped ({} missing; python3 -m training.export --random --intergen --out {})",
+                a.intergen.display(),
+                a.intergen.display()
+            ),
+            ig => println!(
+                "  InterGen-sized step {:8.1} ms = {:.0}x ours; 50 steps = {:.1} s per clip",
+                ig["step_ms"].as_f64().unwrap_or(f64::NAN),
+                ig["ratio_step"].as_f64().unwrap_or(f64::NAN),
+                ig["clip_50_steps_s"].as_f64().unwrap_or(f64::NAN)
+            ),
+        }
+    }
+    Ok(())
+}
