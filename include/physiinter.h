@@ -270,6 +270,44 @@ typedef struct physiinter_progress {
 typedef uint8_t (*physiinter_progress_fn)(const struct physiinter_progress *progress,
                                           void *user_data);
 
+// Physical metrics of a clip (DESIGN.md §5), filled by `physiinter_clip_metrics`.
+//
+// Set `struct_size = sizeof(physiinter_metrics)` before the call; the library fills the fields
+// that fit in `struct_size` bytes (so an older caller with a smaller struct still works, and a
+// newer one keeps its extra fields untouched) and stores the number of bytes it filled back in
+// `struct_size`.
+typedef struct physiinter_metrics {
+    // In: `sizeof(physiinter_metrics)` as the caller knows it. Out: the bytes filled.
+    uint32_t struct_size;
+    // Number of persons.
+    uint32_t persons;
+    // Number of frames.
+    uint32_t frames;
+    // Frame rate the rates use, frames per second.
+    float fps;
+    // Mean depth of the lowest body-sphere surface below the ground, millimetres.
+    float penetration_mm;
+    // Mean height of the lowest body-sphere surface above the ground, millimetres.
+    float float_mm;
+    // Penetration + float, millimetres.
+    float foot_contact_mm;
+    // Mean horizontal speed of spheres below the ground in consecutive frames, cm/s.
+    float skate_cm_s;
+    // EDGE's physical foot contact score (×10⁴).
+    float pfc;
+    // Mean sphere–sphere lens volume between persons per frame, cm³; 0 for one person (see
+    // `has_interpenetration`).
+    float interpenetration_cm3;
+    // Mean distance between the stored positions and FK of the rotations, millimetres.
+    float mpjpe_pos_rot_mm;
+    // Mean joint jerk, m/s³.
+    float jerk_m_s3;
+    // 1 when the clip has two or more persons (interpenetration is defined), else 0.
+    uint8_t has_interpenetration;
+    // Zero.
+    uint8_t reserved[3];
+} physiinter_metrics;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -435,6 +473,19 @@ physiinter_status physiinter_generator_last_error(const struct physiinter_genera
 // Release the caller's reference to the generator. NULL is a no-op. Jobs still running keep
 // the model loaded until they are freed.
 void physiinter_generator_free(const struct physiinter_generator *generator);
+
+// Compute the physical metrics of `clip` into `*out`. `out->struct_size` must be set (at least
+// 8, at most 65536; normally `sizeof(physiinter_metrics)`), else
+// `PHYSIINTER_INVALID_STRUCT_SIZE`. `*out` is written only on success. Thread-safe; costs about
+// 2 ms for 10 s of two-person motion at 30 fps.
+physiinter_status physiinter_clip_metrics(const struct physiinter_clip *clip,
+                                          struct physiinter_metrics *out);
+
+// Mean distance between corresponding body joints of clips `a` and `b` (same persons and
+// frames, else `PHYSIINTER_INVALID_ARGUMENT`), millimetres, into `*out_mm`. Thread-safe.
+physiinter_status physiinter_clip_tracking_error(const struct physiinter_clip *a,
+                                                 const struct physiinter_clip *b,
+                                                 float *out_mm);
 
 // The library version as a static NUL-terminated string `"MAJOR.MINOR.PATCH"`.
 // Never NULL; never free it. Thread-safe.

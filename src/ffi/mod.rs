@@ -30,6 +30,7 @@ pub mod boundary;
 pub mod clip;
 pub mod generator;
 pub mod handle;
+pub mod metrics;
 pub mod status;
 pub mod version;
 
