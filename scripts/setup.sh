@@ -53,4 +53,10 @@ fi
 # 4. Release build of the library and the CLI.
 log "cargo build --release"
 cargo build --release --quiet
+# 5. The small random-weight model bundle the generator tests use (tests/generator.rs exports
+#    its own copy if this one is missing; tests/c/test_generate.c and samples read this one).
+if [[ ! -f models/tiny-random/manifest.json ]]; then
+    log "exporting the random-weight test bundle models/tiny-random"
+    "$py" -m training.export --random --out models/tiny-random >/dev/null
+fi
 log "done"
