@@ -18,6 +18,7 @@ pub mod metrics;
 pub mod motion;
 pub mod render;
 pub mod skeleton;
+pub mod tracker;
 
 pub use error::{Error, Result};
 pub use motion::Clip;

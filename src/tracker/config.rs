@@ -1,0 +1,170 @@
+//! `TrackerConfig`: every gain, rate and limit of the physical-mapping tracker, with documented defaults.
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::skeleton::NUM_JOINTS;
+
+/// Joint-motor gains of one joint: a force-based implicit spring toward the target local
+/// rotation (N·m/rad and N·m·s/rad).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct JointGains {
+    /// Stiffness, N·m/rad.
+    pub kp: f32,
+    /// Damping, N·m·s/rad.
+    pub kd: f32,
+}
+
+/// Configuration of the tracker. `Default` gives the documented values; every field is used.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrackerConfig {
+    /// Internal physics rate, Hz (default 60). A tick of length `dt` runs
+    /// `max(1, round(dt * physics_hz))` physics steps, with targets interpolated between ticks.
+    pub physics_hz: f32,
+    /// Rapier solver iterations per physics step (default 4; measured on the synthetic bench:
+    /// 2 iterations track 25 mm worse, 8 gain 10 mm for twice the cost).
+    pub solver_iterations: usize,
+    /// Armature: rotational inertia added to every part, kg·m² (default 0.05). As in MuJoCo, it
+    /// keeps light parts (toes, hands) from destabilizing the iterative solver; without it the
+    /// standing body wobbles by 0.2 m.
+    pub armature: f32,
+    /// Gravity, m/s² (default 9.81, pointing −Y).
+    pub gravity: f32,
+    /// Total body mass, kg (default 70); densities are scaled to reach it.
+    pub body_mass: f32,
+    /// Friction coefficient of body parts and the ground (default 1.0).
+    pub friction: f32,
+    /// Friction coefficient of the feet (ankle and toe bodies; default 1.2). Combined with the
+    /// ground's by the maximum rule so planted feet stick.
+    pub foot_friction: f32,
+    /// Joint-motor gains per joint (index = skeleton joint; the root's entry is unused).
+    /// Defaults follow PHC: hip/knee/ankle 800/80, toe 500/50, spine/chest 1000/100,
+    /// neck/head/collar/shoulder/elbow 500/50, wrist/hand 300/30.
+    pub gains: [JointGains; NUM_JOINTS],
+    /// Multiplier on every joint gain (default 1.0).
+    pub gain_scale: f32,
+    /// Feed the target joint velocity to the motors (default true): removes most PD lag.
+    pub velocity_feedforward: bool,
+    /// Root assist: stiffness of the pelvis pull toward its target position, 1/s² (acceleration
+    /// per metre of error, applied to the whole body mass; default 60).
+    pub root_kp: f32,
+    /// Root assist: damping toward the target root velocity, 1/s (default 14).
+    pub root_kd: f32,
+    /// Root assist: largest horizontal force as a fraction of body weight (default 0.6).
+    pub root_max_horizontal: f32,
+    /// Root assist: largest upward force as a fraction of body weight (default 0.7). Below 1, so
+    /// the assist can never hold a body in the air: gravity and contacts decide the height.
+    pub root_max_up: f32,
+    /// Root assist: largest downward force as a fraction of body weight (default 0.3).
+    pub root_max_down: f32,
+    /// Root assist: orientation stiffness, 1/s² (angular acceleration per radian applied with
+    /// the whole body's rotational inertia about the pelvis; default 120).
+    pub root_rot_kp: f32,
+    /// Root assist: orientation damping, 1/s (default 20).
+    pub root_rot_kd: f32,
+    /// Root assist: largest assist torque, N·m (default 400).
+    pub root_max_torque: f32,
+    /// Failure rule (PHC): mean joint position error above this, metres (default 0.5).
+    pub fail_mean_error: f32,
+    /// Failure rule: fallen when the head is this much lower than the target's head, metres
+    /// (default 0.5).
+    pub fail_head_drop: f32,
+    /// Ticks over which the output blends from the last good pose back to the tracked one after
+    /// a recovery (default 10).
+    pub recovery_blend_ticks: u32,
+    /// Clearance kept above the ground when an agent is placed (reset or recovery), metres
+    /// (default 0.002).
+    pub placement_clearance: f32,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        use crate::skeleton::joint::*;
+        let g = |kp: f32, kd: f32| JointGains { kp, kd };
+        let mut gains = [g(500.0, 50.0); NUM_JOINTS];
+        for j in [LEFT_HIP, RIGHT_HIP, LEFT_KNEE, RIGHT_KNEE, LEFT_ANKLE, RIGHT_ANKLE] {
+            gains[j] = g(800.0, 80.0);
+        }
+        for j in [LEFT_FOOT, RIGHT_FOOT] {
+            gains[j] = g(500.0, 50.0);
+        }
+        for j in [SPINE1, SPINE2, SPINE3] {
+            gains[j] = g(1000.0, 100.0);
+        }
+        for j in [LEFT_WRIST, RIGHT_WRIST, LEFT_HAND, RIGHT_HAND] {
+            gains[j] = g(300.0, 30.0);
+        }
+        gains[PELVIS] = g(0.0, 0.0);
+        TrackerConfig {
+            physics_hz: 60.0,
+            solver_iterations: 4,
+            armature: 0.05,
+            gravity: 9.81,
+            body_mass: 70.0,
+            friction: 1.0,
+            foot_friction: 1.2,
+            gains,
+            gain_scale: 1.0,
+            velocity_feedforward: true,
+            root_kp: 60.0,
+            root_kd: 14.0,
+            root_max_horizontal: 0.6,
+            root_max_up: 0.7,
+            root_max_down: 0.3,
+            root_rot_kp: 120.0,
+            root_rot_kd: 20.0,
+            root_max_torque: 400.0,
+            fail_mean_error: 0.5,
+            fail_head_drop: 0.5,
+            recovery_blend_ticks: 10,
+            placement_clearance: 0.002,
+        }
+    }
+}
+
+impl TrackerConfig {
+    /// Check every field; an error names the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |name: &str, v: f32, lo: f32, hi: f32| -> Result<()> {
+            if !v.is_finite() {
+                return Err(Error::NonFinite(format!("tracker config {name} is {v}")));
+            }
+            if v < lo || v > hi {
+                return Err(Error::invalid(format!("tracker config {name} = {v} outside [{lo}, {hi}]")));
+            }
+            Ok(())
+        };
+        pos("physics_hz", self.physics_hz, 10.0, 2000.0)?;
+        if self.solver_iterations == 0 || self.solver_iterations > 64 {
+            return Err(Error::invalid(format!(
+                "tracker config solver_iterations = {} outside [1, 64]",
+                self.solver_iterations
+            )));
+        }
+        pos("armature", self.armature, 0.0, 10.0)?;
+        pos("gravity", self.gravity, 0.0, 100.0)?;
+        pos("body_mass", self.body_mass, 1.0, 1000.0)?;
+        pos("friction", self.friction, 0.0, 10.0)?;
+        pos("foot_friction", self.foot_friction, 0.0, 10.0)?;
+        for (j, g) in self.gains.iter().enumerate() {
+            pos(&format!("gains[{j}].kp"), g.kp, 0.0, 1e6)?;
+            pos(&format!("gains[{j}].kd"), g.kd, 0.0, 1e6)?;
+        }
+        pos("gain_scale", self.gain_scale, 0.0, 100.0)?;
+        pos("root_kp", self.root_kp, 0.0, 1e5)?;
+        pos("root_kd", self.root_kd, 0.0, 1e4)?;
+        pos("root_max_horizontal", self.root_max_horizontal, 0.0, 100.0)?;
+        pos("root_max_up", self.root_max_up, 0.0, 0.999)?;
+        pos("root_max_down", self.root_max_down, 0.0, 100.0)?;
+        pos("root_rot_kp", self.root_rot_kp, 0.0, 1e5)?;
+        pos("root_rot_kd", self.root_rot_kd, 0.0, 1e4)?;
+        pos("root_max_torque", self.root_max_torque, 0.0, 1e6)?;
+        pos("fail_mean_error", self.fail_mean_error, 0.01, 100.0)?;
+        pos("fail_head_drop", self.fail_head_drop, 0.01, 100.0)?;
+        if self.recovery_blend_ticks > 10_000 {
+            return Err(Error::invalid("tracker config recovery_blend_ticks above 10000"));
+        }
+        pos("placement_clearance", self.placement_clearance, 0.0, 1.0)?;
+        Ok(())
+    }
+}

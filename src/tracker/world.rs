@@ -1,0 +1,834 @@
+//! `World`: the mutable multi-agent simulation (rapier bodies, joints, ground) and its per-tick
+//! control loop — joint motors, the bounded root assist, failure detection and recovery — with
+//! caller-owned flat buffers and no heap allocation per tick.
+
+use glam::{Quat, Vec3};
+use rapier3d::prelude::*;
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::motion::kinematics;
+use crate::skeleton::{joint, NUM_JOINTS};
+
+use super::body::{BodyModel, PartShape};
+use super::config::TrackerConfig;
+use super::ik;
+
+/// Most agents one world can hold.
+pub const MAX_AGENTS: usize = 16;
+/// Floats of joint positions per agent in the flat buffers (24 joints × xyz).
+pub const POSITION_FLOATS: usize = NUM_JOINTS * 3;
+/// Floats of local rotations per agent in the flat buffers (24 joints × quaternion `x,y,z,w`).
+pub const ROTATION_FLOATS: usize = NUM_JOINTS * 4;
+/// Longest tick `World::step` accepts, seconds.
+pub const MAX_TICK_DT: f32 = 0.5;
+/// Largest coordinate a target may have, metres.
+pub const MAX_COORDINATE: f32 = 1.0e4;
+/// Floats per rigid body in a state snapshot (position 3, rotation 4, linear and angular velocity 3+3).
+const BODY_STATE_FLOATS: usize = 13;
+/// Floats of controller state per agent in a snapshot.
+const CTRL_FLOATS: usize = 3 + 96 + 3 + 96 + 1 + 96 + 1 + 3 + 96 + 3 + 96 + 1 + 1;
+
+/// Targets of one tick for every agent, in caller-owned flat buffers (agent-major).
+#[derive(Clone, Copy, Debug)]
+pub enum Targets<'a> {
+    /// Rotation-based: `root` = 3 floats per agent (pelvis position, m), `local` = 96 floats per
+    /// agent (24 local rotations as `x, y, z, w`; normalized here, must not be zero).
+    Rotations {
+        /// Pelvis positions, `3 * agents` floats.
+        root: &'a [f32],
+        /// Local joint rotations, `96 * agents` floats.
+        local: &'a [f32],
+    },
+    /// Position-based: `joints` = 72 floats per agent (24 global joint positions, m); the
+    /// tracker solves the local rotations by inverse kinematics.
+    Positions {
+        /// Global joint positions, `72 * agents` floats.
+        joints: &'a [f32],
+    },
+}
+
+/// Caller-owned output buffers of one tick (agent-major), written only on success.
+#[derive(Debug)]
+pub struct PoseOut<'a> {
+    /// Simulated global joint positions, `72 * agents` floats (m).
+    pub positions: &'a mut [f32],
+    /// Simulated local rotations, `96 * agents` floats (`x, y, z, w`).
+    pub local: &'a mut [f32],
+    /// Simulated pelvis linear velocity, `3 * agents` floats (m/s).
+    pub root_velocity: &'a mut [f32],
+}
+
+/// A pose to place an agent in (see [`World::reset`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AgentPose {
+    /// Pelvis position, metres.
+    pub root: Vec3,
+    /// Local rotations of the 24 joints (the root's is its global orientation).
+    pub local: [Quat; NUM_JOINTS],
+    /// Pelvis linear velocity, m/s (the other parts move with it).
+    pub root_velocity: Vec3,
+}
+
+impl AgentPose {
+    /// The skeleton's rest pose standing on the ground, at rest.
+    pub fn standing(model: &BodyModel) -> AgentPose {
+        AgentPose {
+            root: Vec3::new(0.0, model.skeleton().rest_root_height, 0.0),
+            local: [Quat::IDENTITY; NUM_JOINTS],
+            root_velocity: Vec3::ZERO,
+        }
+    }
+}
+
+/// What happened to one agent in the last tick, plus running totals since its last reset.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct AgentStatus {
+    /// Mean joint distance between simulation and target at the end of the tick, metres.
+    pub mean_error_m: f32,
+    /// The agent failed this tick (drifted or fell) and was put back on its target.
+    pub failed: bool,
+    /// The output is blending back from a failure (the tick counts as affected).
+    pub recovering: bool,
+    /// Root-assist force of the last physics step, as a fraction of body weight (magnitude).
+    pub assist_force_fraction: f32,
+    /// Upward root-assist force of the last physics step, as a fraction of body weight.
+    pub assist_up_fraction: f32,
+    /// Root-assist torque magnitude of the last physics step, N·m.
+    pub assist_torque_nm: f32,
+    /// Failures since the last reset.
+    pub failures: u32,
+    /// Sum over physics steps of the assist force fraction (for means).
+    pub assist_force_sum: f64,
+    /// Sum over physics steps of the upward assist fraction.
+    pub assist_up_sum: f64,
+    /// Sum over physics steps of the assist torque, N·m.
+    pub assist_torque_sum: f64,
+    /// Physics steps since the last reset.
+    pub steps: u64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Ctrl {
+    tgt_root: Vec3,
+    tgt_local: [Quat; NUM_JOINTS],
+    prev_root: Vec3,
+    prev_local: [Quat; NUM_JOINTS],
+    has_prev: bool,
+    ik_global: [Quat; NUM_JOINTS],
+    ik_has_prev: bool,
+    out_root: Vec3,
+    out_local: [Quat; NUM_JOINTS],
+    blend_root: Vec3,
+    blend_local: [Quat; NUM_JOINTS],
+    blend_left: u32,
+    failures: u32,
+}
+
+struct Agent {
+    bodies: [RigidBodyHandle; NUM_JOINTS],
+    joints: [Option<ImpulseJointHandle>; NUM_JOINTS],
+    ctrl: Ctrl,
+    status: AgentStatus,
+    // Scratch of the current tick (not part of the state).
+    new_local: [Quat; NUM_JOINTS],
+    new_root: Vec3,
+    new_ik_global: [Quat; NUM_JOINTS],
+}
+
+/// A simulated scene: ground plane plus `agents` humanoids. Mutable, one per scene; `Send`.
+pub struct World {
+    model: BodyModel,
+    cfg: TrackerConfig,
+    gravity: Vec3,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    agents: Vec<Agent>,
+    time: f64,
+}
+
+fn nlerp(a: Quat, b: Quat, t: f32) -> Quat {
+    let b = if a.dot(b) < 0.0 { -b } else { b };
+    (a * (1.0 - t) + b * t).normalize()
+}
+
+fn rot_vector(from: Quat, to: Quat) -> Vec3 {
+    // Axis × angle of `to * from⁻¹` (world frame), shortest way.
+    let mut d = to * from.inverse();
+    if d.w < 0.0 {
+        d = -d;
+    }
+    let (axis, angle) = d.to_axis_angle();
+    if angle.is_finite() && axis.is_finite() {
+        axis * angle
+    } else {
+        Vec3::ZERO
+    }
+}
+
+impl World {
+    /// A world with `agents` humanoids of `model` standing in their rest pose 2 m apart along X.
+    pub fn new(model: &BodyModel, cfg: &TrackerConfig, agents: usize) -> Result<World> {
+        cfg.validate()?;
+        if agents == 0 || agents > MAX_AGENTS {
+            return Err(Error::invalid(format!("agents must be in 1..={MAX_AGENTS}, got {agents}")));
+        }
+        let params = IntegrationParameters {
+            dt: 1.0 / cfg.physics_hz,
+            num_solver_iterations: cfg.solver_iterations,
+            ..IntegrationParameters::default()
+        };
+        let mut w = World {
+            model: model.clone(),
+            cfg: cfg.clone(),
+            gravity: Vec3::new(0.0, -cfg.gravity, 0.0),
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies: RigidBodySet::new(),
+            colliders: ColliderSet::new(),
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            agents: Vec::with_capacity(agents),
+            time: 0.0,
+        };
+        let ground_group = Group::from_bits_truncate(1 << 31);
+        let ground = w.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, -1.0, 0.0)));
+        w.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(1000.0, 1.0, 1000.0)
+                .friction(cfg.friction)
+                .restitution(0.0)
+                .collision_groups(InteractionGroups::new(ground_group, Group::ALL, InteractionTestMode::And)),
+            ground,
+            &mut w.bodies,
+        );
+        let density_scale = 1.0;
+        for a in 0..agents {
+            let own = Group::from_bits_truncate(1 << a);
+            let filter = Group::ALL.difference(own);
+            let groups = InteractionGroups::new(own, filter, InteractionTestMode::And);
+            let mut handles = [RigidBodyHandle::invalid(); NUM_JOINTS];
+            for (j, part) in model.parts().iter().enumerate() {
+                let arm = cfg.armature;
+                let rb = RigidBodyBuilder::dynamic()
+                    .can_sleep(false)
+                    .additional_mass_properties(MassProperties::new(Vec3::ZERO, 0.0, Vec3::splat(arm)))
+                    .translation(Vec3::new(2.0 * a as f32, 1.0, 0.0));
+                let h = w.bodies.insert(rb);
+                handles[j] = h;
+                let vol = part.shape.volume();
+                let builder = match part.shape {
+                    PartShape::Ball { center, radius } => ColliderBuilder::ball(radius).translation(center),
+                    PartShape::Capsule { a, b, radius } => ColliderBuilder::capsule_from_endpoints(a, b, radius),
+                    PartShape::Cuboid { center, half } => {
+                        ColliderBuilder::cuboid(half.x, half.y, half.z).translation(center)
+                    }
+                };
+                let mut builder = builder
+                    .density(part.mass / vol * density_scale)
+                    .restitution(0.0)
+                    .collision_groups(groups)
+                    .friction(if part.is_foot { cfg.foot_friction } else { cfg.friction });
+                if part.is_foot {
+                    builder = builder.friction_combine_rule(CoefficientCombineRule::Max);
+                }
+                w.colliders.insert_with_parent(builder, h, &mut w.bodies);
+            }
+            let mut joints = [None; NUM_JOINTS];
+            let sk = model.skeleton();
+            for j in 1..NUM_JOINTS {
+                let p = sk.parent(j).expect("non-root joint has a parent");
+                let g = cfg.gains[j];
+                let kp = g.kp * cfg.gain_scale;
+                let kd = g.kd * cfg.gain_scale;
+                let mut b = GenericJointBuilder::new(JointAxesMask::LIN_AXES)
+                    .local_frame1(Pose::from_parts(sk.offsets[j], Quat::IDENTITY))
+                    .local_frame2(Pose::IDENTITY)
+                    .contacts_enabled(false);
+                for axis in [JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ] {
+                    b = b.set_motor(axis, 0.0, 0.0, kp, kd).motor_model(axis, MotorModel::ForceBased);
+                }
+                joints[j] = Some(w.impulse_joints.insert(handles[p], handles[j], b.build(), true));
+            }
+            let pose = AgentPose {
+                root: Vec3::new(2.0 * a as f32, sk.rest_root_height, 0.0),
+                ..AgentPose::standing(model)
+            };
+            let ctrl = Ctrl {
+                tgt_root: pose.root,
+                tgt_local: pose.local,
+                prev_root: pose.root,
+                prev_local: pose.local,
+                has_prev: false,
+                ik_global: [Quat::IDENTITY; NUM_JOINTS],
+                ik_has_prev: false,
+                out_root: pose.root,
+                out_local: pose.local,
+                blend_root: pose.root,
+                blend_local: pose.local,
+                blend_left: 0,
+                failures: 0,
+            };
+            w.agents.push(Agent {
+                bodies: handles,
+                joints,
+                ctrl,
+                status: AgentStatus::default(),
+                new_local: pose.local,
+                new_root: pose.root,
+                new_ik_global: [Quat::IDENTITY; NUM_JOINTS],
+            });
+            w.place(a, &pose);
+        }
+        Ok(w)
+    }
+
+    /// Number of agents.
+    pub fn agents(&self) -> usize {
+        self.agents.len()
+    }
+
+    /// The configuration the world was built with.
+    pub fn config(&self) -> &TrackerConfig {
+        &self.cfg
+    }
+
+    /// The body model the world was built with.
+    pub fn model(&self) -> &BodyModel {
+        &self.model
+    }
+
+    /// Simulated time since creation, seconds.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Status of `agent` after the last tick.
+    pub fn status(&self, agent: usize) -> Result<AgentStatus> {
+        self.check_agent(agent)?;
+        Ok(self.agents[agent].status)
+    }
+
+    fn check_agent(&self, agent: usize) -> Result<()> {
+        if agent >= self.agents.len() {
+            return Err(Error::invalid(format!(
+                "agent {agent} out of range (world has {} agents)",
+                self.agents.len()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Place `agent` in `pose` (lifted so no part is below the ground), at rest apart from the
+    /// pose's root velocity; its targets become the pose and its failure counters restart.
+    pub fn reset(&mut self, agent: usize, pose: &AgentPose) -> Result<()> {
+        self.check_agent(agent)?;
+        check_vec(pose.root, "reset root")?;
+        check_vec(pose.root_velocity, "reset root velocity")?;
+        if pose.root_velocity.length() > 100.0 {
+            return Err(Error::invalid("reset root velocity above 100 m/s"));
+        }
+        let mut local = pose.local;
+        for (j, q) in local.iter_mut().enumerate() {
+            *q = check_quat(*q, j)?;
+        }
+        let pose = AgentPose { local, ..*pose };
+        self.place(agent, &pose);
+        let c = &mut self.agents[agent].ctrl;
+        c.tgt_root = pose.root;
+        c.tgt_local = pose.local;
+        c.prev_root = pose.root;
+        c.prev_local = pose.local;
+        c.has_prev = false;
+        c.ik_has_prev = false;
+        c.out_root = pose.root;
+        c.out_local = pose.local;
+        c.blend_left = 0;
+        c.failures = 0;
+        self.agents[agent].status = AgentStatus::default();
+        Ok(())
+    }
+
+    /// Put the bodies of `agent` in `pose` (lifted above the ground); joint frames to match.
+    fn place(&mut self, agent: usize, pose: &AgentPose) {
+        let sk = self.model.skeleton();
+        let mut pos = [Vec3::ZERO; NUM_JOINTS];
+        let mut global = [Quat::IDENTITY; NUM_JOINTS];
+        kinematics::forward(sk, pose.root, &pose.local, &mut pos, Some(&mut global));
+        let low = self.model.lowest_point(&pos, &global);
+        let lift = (self.cfg.placement_clearance - low).max(0.0);
+        let a = &self.agents[agent];
+        for j in 0..NUM_JOINTS {
+            if let Some(b) = self.bodies.get_mut(a.bodies[j]) {
+                b.set_position(Pose::from_parts(pos[j] + Vec3::Y * lift, global[j]), true);
+                b.set_linvel(pose.root_velocity, true);
+                b.set_angvel(Vec3::ZERO, true);
+                b.reset_forces(true);
+                b.reset_torques(true);
+            }
+            if let Some(h) = a.joints[j] {
+                if let Some(jt) = self.impulse_joints.get_mut(h, true) {
+                    jt.data.set_local_frame1(Pose::from_parts(sk.offsets[j], pose.local[j]));
+                }
+            }
+        }
+    }
+
+    /// Validate the targets and stage them (rotations, after IK in position mode) in scratch.
+    fn stage_targets(&mut self, targets: &Targets<'_>) -> Result<()> {
+        let n = self.agents.len();
+        match *targets {
+            Targets::Rotations { root, local } => {
+                if root.len() != 3 * n {
+                    return Err(Error::invalid(format!("root targets: {} floats, expected {}", root.len(), 3 * n)));
+                }
+                if local.len() != ROTATION_FLOATS * n {
+                    return Err(Error::invalid(format!(
+                        "rotation targets: {} floats, expected {}",
+                        local.len(),
+                        ROTATION_FLOATS * n
+                    )));
+                }
+                for a in 0..n {
+                    let r = Vec3::from_slice(&root[3 * a..3 * a + 3]);
+                    check_vec(r, "root target").map_err(|e| agent_err(a, e))?;
+                    let mut q = [Quat::IDENTITY; NUM_JOINTS];
+                    for (j, qj) in q.iter_mut().enumerate() {
+                        let b = a * ROTATION_FLOATS + 4 * j;
+                        *qj = check_quat(Quat::from_slice(&local[b..b + 4]), j).map_err(|e| agent_err(a, e))?;
+                    }
+                    let ag = &mut self.agents[a];
+                    ag.new_root = r;
+                    ag.new_local = q;
+                }
+            }
+            Targets::Positions { joints } => {
+                if joints.len() != POSITION_FLOATS * n {
+                    return Err(Error::invalid(format!(
+                        "position targets: {} floats, expected {}",
+                        joints.len(),
+                        POSITION_FLOATS * n
+                    )));
+                }
+                for a in 0..n {
+                    let mut p = [Vec3::ZERO; NUM_JOINTS];
+                    for (j, pj) in p.iter_mut().enumerate() {
+                        let b = a * POSITION_FLOATS + 3 * j;
+                        *pj = Vec3::from_slice(&joints[b..b + 3]);
+                        check_vec(*pj, "joint position target").map_err(|e| agent_err(a, e))?;
+                    }
+                    let sk = self.model.skeleton();
+                    let ag = &mut self.agents[a];
+                    let prev = ag.ctrl.ik_has_prev.then_some(&ag.ctrl.ik_global);
+                    let mut local = [Quat::IDENTITY; NUM_JOINTS];
+                    let mut global = [Quat::IDENTITY; NUM_JOINTS];
+                    ik::inverse_frame_into(sk, &p, prev, &mut local, &mut global);
+                    if local.iter().any(|q| !q.is_finite()) {
+                        return Err(agent_err(a, Error::NonFinite("IK of the position targets failed".into())));
+                    }
+                    ag.new_root = p[0];
+                    ag.new_local = local;
+                    ag.new_ik_global = global;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Advance every agent by `dt` seconds toward `targets`, writing the simulated poses into
+    /// `out`. Runs `max(1, round(dt · physics_hz))` physics steps with targets interpolated from
+    /// the previous tick's. On error nothing changes (world and `out` untouched). Never allocates.
+    pub fn step(&mut self, targets: &Targets<'_>, dt: f32, out: &mut PoseOut<'_>) -> Result<()> {
+        if !dt.is_finite() {
+            return Err(Error::NonFinite(format!("tick dt is {dt}")));
+        }
+        if dt <= 0.0 || dt > MAX_TICK_DT {
+            return Err(Error::invalid(format!("tick dt must be in (0, {MAX_TICK_DT}] s, got {dt}")));
+        }
+        let n = self.agents.len();
+        if out.positions.len() != POSITION_FLOATS * n
+            || out.local.len() != ROTATION_FLOATS * n
+            || out.root_velocity.len() != 3 * n
+        {
+            return Err(Error::invalid(format!(
+                "output buffers hold {}/{}/{} floats, expected {}/{}/{} for {n} agents",
+                out.positions.len(),
+                out.local.len(),
+                out.root_velocity.len(),
+                POSITION_FLOATS * n,
+                ROTATION_FLOATS * n,
+                3 * n
+            )));
+        }
+        self.stage_targets(targets)?;
+        // Commit the staged targets.
+        let position_mode = matches!(targets, Targets::Positions { .. });
+        for ag in &mut self.agents {
+            let c = &mut ag.ctrl;
+            if c.has_prev {
+                c.prev_root = c.tgt_root;
+                c.prev_local = c.tgt_local;
+            } else {
+                c.prev_root = ag.new_root;
+                c.prev_local = ag.new_local;
+                c.has_prev = true;
+            }
+            c.tgt_root = ag.new_root;
+            c.tgt_local = ag.new_local;
+            if position_mode {
+                c.ik_global = ag.new_ik_global;
+                c.ik_has_prev = true;
+            }
+            ag.status.failed = false;
+        }
+        let substeps = ((dt * self.cfg.physics_hz).round() as usize).clamp(1, 64);
+        let h = dt / substeps as f32;
+        self.params.dt = h;
+        for s in 1..=substeps {
+            let t = s as f32 / substeps as f32;
+            for a in 0..n {
+                self.drive(a, t, dt);
+            }
+            self.pipeline.step(
+                self.gravity,
+                &self.params,
+                &mut self.islands,
+                &mut self.broad_phase,
+                &mut self.narrow_phase,
+                &mut self.bodies,
+                &mut self.colliders,
+                &mut self.impulse_joints,
+                &mut self.multibody_joints,
+                &mut self.soft_bodies,
+                &mut self.ccd,
+                &(),
+                &(),
+            );
+        }
+        self.time += dt as f64;
+        for a in 0..n {
+            self.finish_agent(a, dt, out);
+        }
+        Ok(())
+    }
+
+    /// Set joint motors and the root assist of agent `a` for the substep at fraction `t` of the tick.
+    fn drive(&mut self, a: usize, t: f32, dt: f32) {
+        let sk = self.model.skeleton();
+        let ag = &mut self.agents[a];
+        let c = &ag.ctrl;
+        let ff = self.cfg.velocity_feedforward;
+        for j in 1..NUM_JOINTS {
+            let q = nlerp(c.prev_local[j], c.tgt_local[j], t);
+            let Some(h) = ag.joints[j] else { continue };
+            let Some(jt) = self.impulse_joints.get_mut(h, false) else { continue };
+            jt.data.set_local_frame1(Pose::from_parts(sk.offsets[j], q));
+            if ff {
+                // Target angular velocity of the local rotation, in the joint's (target) frame.
+                let w = q.inverse() * (rot_vector(c.prev_local[j], c.tgt_local[j]) / dt);
+                let g = self.cfg.gains[j];
+                let (kp, kd) = (g.kp * self.cfg.gain_scale, g.kd * self.cfg.gain_scale);
+                jt.data.set_motor(JointAxis::AngX, 0.0, w.x, kp, kd);
+                jt.data.set_motor(JointAxis::AngY, 0.0, w.y, kp, kd);
+                jt.data.set_motor(JointAxis::AngZ, 0.0, w.z, kp, kd);
+            }
+        }
+        // Root assist: a whole-body acceleration field (force ∝ part mass), bounded in total.
+        let cfg = &self.cfg;
+        let mass = self.model.mass();
+        let weight = mass * cfg.gravity;
+        let tgt_root = c.prev_root.lerp(c.tgt_root, t);
+        let tgt_vel = (c.tgt_root - c.prev_root) / dt;
+        let tgt_rot = nlerp(c.prev_local[0], c.tgt_local[0], t);
+        let tgt_w = rot_vector(c.prev_local[0], c.tgt_local[0]) / dt;
+        let Some(pelvis) = self.bodies.get(ag.bodies[0]) else { return };
+        let p = pelvis.translation();
+        let v = pelvis.linvel();
+        let r = *pelvis.rotation();
+        let w = pelvis.angvel();
+        let acc = (tgt_root - p) * cfg.root_kp + (tgt_vel - v) * cfg.root_kd;
+        let mut f = acc * mass + Vec3::Y * weight;
+        let fh = Vec3::new(f.x, 0.0, f.z);
+        let max_h = cfg.root_max_horizontal * weight;
+        if fh.length() > max_h {
+            let s = max_h / fh.length();
+            f.x *= s;
+            f.z *= s;
+        }
+        f.y = f.y.clamp(-cfg.root_max_down * weight, cfg.root_max_up * weight);
+        let inertia = self.model.root_inertia();
+        let mut alpha = rot_vector(r, tgt_rot) * cfg.root_rot_kp + (tgt_w - w) * cfg.root_rot_kd;
+        let max_alpha = cfg.root_max_torque / inertia;
+        if alpha.length() > max_alpha {
+            alpha *= max_alpha / alpha.length();
+        }
+        let lin_acc = f / mass;
+        for (j, part) in self.model.parts().iter().enumerate() {
+            if let Some(b) = self.bodies.get_mut(ag.bodies[j]) {
+                let arm = b.translation() - p;
+                b.reset_forces(false);
+                b.add_force((lin_acc + alpha.cross(arm)) * part.mass, false);
+            }
+        }
+        let st = &mut ag.status;
+        st.assist_force_fraction = f.length() / weight;
+        st.assist_up_fraction = f.y.max(0.0) / weight;
+        st.assist_torque_nm = alpha.length() * inertia;
+        st.assist_force_sum += st.assist_force_fraction as f64;
+        st.assist_up_sum += st.assist_up_fraction as f64;
+        st.assist_torque_sum += st.assist_torque_nm as f64;
+        st.steps += 1;
+    }
+
+    /// Read agent `a` back, detect failure (and recover), write its output.
+    fn finish_agent(&mut self, a: usize, dt: f32, out: &mut PoseOut<'_>) {
+        let sk = self.model.skeleton();
+        let ag = &self.agents[a];
+        let mut sim_global = [Quat::IDENTITY; NUM_JOINTS];
+        let mut sim_root = Vec3::ZERO;
+        let mut root_vel = Vec3::ZERO;
+        for j in 0..NUM_JOINTS {
+            if let Some(b) = self.bodies.get(ag.bodies[j]) {
+                sim_global[j] = b.rotation().normalize();
+                if j == 0 {
+                    sim_root = b.translation();
+                    root_vel = b.linvel();
+                }
+            }
+        }
+        let mut sim_local = [Quat::IDENTITY; NUM_JOINTS];
+        for j in 0..NUM_JOINTS {
+            sim_local[j] = match sk.parent(j) {
+                None => sim_global[j],
+                Some(p) => (sim_global[p].inverse() * sim_global[j]).normalize(),
+            };
+        }
+        let mut sim_pos = [Vec3::ZERO; NUM_JOINTS];
+        kinematics::forward(sk, sim_root, &sim_local, &mut sim_pos, None);
+        let mut tgt_pos = [Vec3::ZERO; NUM_JOINTS];
+        kinematics::forward(sk, ag.ctrl.tgt_root, &ag.ctrl.tgt_local, &mut tgt_pos, None);
+        let err: f32 = sim_pos.iter().zip(&tgt_pos).map(|(s, t)| (*s - *t).length()).sum::<f32>() / NUM_JOINTS as f32;
+        let head_drop = tgt_pos[joint::HEAD].y - sim_pos[joint::HEAD].y;
+        let failed = !err.is_finite()
+            || err > self.cfg.fail_mean_error
+            || head_drop > self.cfg.fail_head_drop
+            || !sim_root.is_finite();
+        let mut out_root = sim_root;
+        let mut out_local = sim_local;
+        if failed {
+            let c = self.agents[a].ctrl;
+            let pose = AgentPose {
+                root: c.tgt_root,
+                local: c.tgt_local,
+                root_velocity: (c.tgt_root - c.prev_root) / dt,
+            };
+            self.place(a, &pose);
+            let ag = &mut self.agents[a];
+            ag.ctrl.blend_root = ag.ctrl.out_root;
+            ag.ctrl.blend_local = ag.ctrl.out_local;
+            ag.ctrl.blend_left = self.cfg.recovery_blend_ticks;
+            ag.ctrl.failures += 1;
+            ag.status.failures = ag.ctrl.failures;
+            out_root = pose.root;
+            out_local = pose.local;
+            root_vel = pose.root_velocity;
+        }
+        let sk = self.model.skeleton();
+        let ag = &mut self.agents[a];
+        ag.status.failed = failed;
+        ag.status.mean_error_m = if err.is_finite() { err } else { f32::MAX };
+        ag.status.recovering = ag.ctrl.blend_left > 0;
+        if ag.ctrl.blend_left > 0 {
+            let wgt = 1.0 - ag.ctrl.blend_left as f32 / (self.cfg.recovery_blend_ticks as f32 + 1.0);
+            out_root = ag.ctrl.blend_root.lerp(out_root, wgt);
+            for j in 0..NUM_JOINTS {
+                out_local[j] = nlerp(ag.ctrl.blend_local[j], out_local[j], wgt);
+            }
+            ag.ctrl.blend_left -= 1;
+        }
+        ag.ctrl.out_root = out_root;
+        ag.ctrl.out_local = out_local;
+        let mut out_pos = [Vec3::ZERO; NUM_JOINTS];
+        kinematics::forward(sk, out_root, &out_local, &mut out_pos, None);
+        for j in 0..NUM_JOINTS {
+            out.positions[a * POSITION_FLOATS + 3 * j..a * POSITION_FLOATS + 3 * j + 3]
+                .copy_from_slice(&out_pos[j].to_array());
+            out.local[a * ROTATION_FLOATS + 4 * j..a * ROTATION_FLOATS + 4 * j + 4]
+                .copy_from_slice(&out_local[j].to_array());
+        }
+        out.root_velocity[3 * a..3 * a + 3].copy_from_slice(&root_vel.to_array());
+    }
+
+    /// Floats in a state snapshot of this world (see [`World::get_state`]).
+    pub fn state_len(&self) -> usize {
+        1 + self.agents.len() * (NUM_JOINTS * BODY_STATE_FLOATS + CTRL_FLOATS)
+    }
+
+    /// Write a snapshot of the simulation state (bodies and controller, not the solver's warm
+    /// start caches) into `out` (exactly [`World::state_len`] floats). Never allocates.
+    pub fn get_state(&self, out: &mut [f32]) -> Result<()> {
+        if out.len() != self.state_len() {
+            return Err(Error::invalid(format!("state buffer holds {} floats, expected {}", out.len(), self.state_len())));
+        }
+        out[0] = self.time as f32;
+        let mut i = 1;
+        for ag in &self.agents {
+            for &h in &ag.bodies {
+                let b = &self.bodies[h];
+                let p = b.position();
+                out[i..i + 3].copy_from_slice(&p.translation.to_array());
+                out[i + 3..i + 7].copy_from_slice(&p.rotation.to_array());
+                out[i + 7..i + 10].copy_from_slice(&b.linvel().to_array());
+                out[i + 10..i + 13].copy_from_slice(&b.angvel().to_array());
+                i += BODY_STATE_FLOATS;
+            }
+            let mut c = ag.ctrl;
+            ctrl_io(&mut c, &mut out[i..i + CTRL_FLOATS], true);
+            i += CTRL_FLOATS;
+        }
+        Ok(())
+    }
+
+    /// Restore a snapshot written by [`World::get_state`] on a world with the same agent count.
+    /// Validates first: on error the world is unchanged.
+    pub fn set_state(&mut self, state: &[f32]) -> Result<()> {
+        if state.len() != self.state_len() {
+            return Err(Error::invalid(format!("state holds {} floats, expected {}", state.len(), self.state_len())));
+        }
+        if let Some(k) = state.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite(format!("state value {k} is not finite")));
+        }
+        let mut i = 1;
+        for _ in &self.agents {
+            for _ in 0..NUM_JOINTS {
+                if Quat::from_slice(&state[i + 3..i + 7]).length_squared() < 1e-6 {
+                    return Err(Error::invalid(format!("state value {} starts a zero quaternion", i + 3)));
+                }
+                i += BODY_STATE_FLOATS;
+            }
+            i += CTRL_FLOATS;
+        }
+        self.time = state[0] as f64;
+        let mut i = 1;
+        let sk = self.model.skeleton().clone();
+        for ag in &mut self.agents {
+            for &h in &ag.bodies {
+                let b = &mut self.bodies[h];
+                let t = Vec3::from_slice(&state[i..i + 3]);
+                let r = Quat::from_slice(&state[i + 3..i + 7]).normalize();
+                b.set_position(Pose::from_parts(t, r), true);
+                b.set_linvel(Vec3::from_slice(&state[i + 7..i + 10]), true);
+                b.set_angvel(Vec3::from_slice(&state[i + 10..i + 13]), true);
+                i += BODY_STATE_FLOATS;
+            }
+            let mut buf = [0.0f32; CTRL_FLOATS];
+            buf.copy_from_slice(&state[i..i + CTRL_FLOATS]);
+            ctrl_io(&mut ag.ctrl, &mut buf, false);
+            i += CTRL_FLOATS;
+            ag.status.failures = ag.ctrl.failures;
+            for j in 1..NUM_JOINTS {
+                if let Some(h) = ag.joints[j] {
+                    if let Some(jt) = self.impulse_joints.get_mut(h, true) {
+                        jt.data.set_local_frame1(Pose::from_parts(sk.offsets[j], ag.ctrl.tgt_local[j]));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn agent_err(a: usize, e: Error) -> Error {
+    match e {
+        Error::NonFinite(m) => Error::NonFinite(format!("agent {a}: {m}")),
+        Error::InvalidArgument(m) => Error::InvalidArgument(format!("agent {a}: {m}")),
+        other => other,
+    }
+}
+
+fn check_vec(v: Vec3, what: &str) -> Result<()> {
+    if !v.is_finite() {
+        return Err(Error::NonFinite(format!("{what} {v} is not finite")));
+    }
+    if v.abs().max_element() > MAX_COORDINATE {
+        return Err(Error::invalid(format!("{what} {v} is farther than {MAX_COORDINATE} m")));
+    }
+    Ok(())
+}
+
+fn check_quat(q: Quat, j: usize) -> Result<Quat> {
+    if !q.is_finite() {
+        return Err(Error::NonFinite(format!("rotation of joint {j} is not finite")));
+    }
+    if q.length_squared() < 1e-12 {
+        return Err(Error::invalid(format!("rotation of joint {j} has zero length")));
+    }
+    Ok(q.normalize())
+}
+
+/// Copy the controller state to (`write`) or from a flat buffer of `CTRL_FLOATS` floats.
+fn ctrl_io(c: &mut Ctrl, buf: &mut [f32], write: bool) {
+    let mut i = 0;
+    let v3 = |v: &mut Vec3, buf: &mut [f32], i: &mut usize| {
+        if write {
+            buf[*i..*i + 3].copy_from_slice(&v.to_array());
+        } else {
+            *v = Vec3::from_slice(&buf[*i..*i + 3]);
+        }
+        *i += 3;
+    };
+    let q24 = |q: &mut [Quat; NUM_JOINTS], buf: &mut [f32], i: &mut usize| {
+        for r in q.iter_mut() {
+            if write {
+                buf[*i..*i + 4].copy_from_slice(&r.to_array());
+            } else {
+                let x = Quat::from_slice(&buf[*i..*i + 4]);
+                *r = if x.length_squared() > 1e-12 { x.normalize() } else { Quat::IDENTITY };
+            }
+            *i += 4;
+        }
+    };
+    let s1 = |x: &mut f32, buf: &mut [f32], i: &mut usize| {
+        if write {
+            buf[*i] = *x;
+        } else {
+            *x = buf[*i];
+        }
+        *i += 1;
+    };
+    v3(&mut c.tgt_root, buf, &mut i);
+    q24(&mut c.tgt_local, buf, &mut i);
+    v3(&mut c.prev_root, buf, &mut i);
+    q24(&mut c.prev_local, buf, &mut i);
+    let mut f = c.has_prev as u8 as f32;
+    s1(&mut f, buf, &mut i);
+    c.has_prev = f > 0.5;
+    q24(&mut c.ik_global, buf, &mut i);
+    let mut f = c.ik_has_prev as u8 as f32;
+    s1(&mut f, buf, &mut i);
+    c.ik_has_prev = f > 0.5;
+    v3(&mut c.out_root, buf, &mut i);
+    q24(&mut c.out_local, buf, &mut i);
+    v3(&mut c.blend_root, buf, &mut i);
+    q24(&mut c.blend_local, buf, &mut i);
+    let mut f = c.blend_left as f32;
+    s1(&mut f, buf, &mut i);
+    c.blend_left = f.max(0.0) as u32;
+    let mut f = c.failures as f32;
+    s1(&mut f, buf, &mut i);
+    c.failures = f.max(0.0) as u32;
+    debug_assert_eq!(i, CTRL_FLOATS);
+}
