@@ -48,8 +48,8 @@ tests/hosts/run.sh
 
 step "training: loss unit tests (pytest training/tests) + smoke pipeline (training/smoke.sh)"
 cargo build --quiet --bin physiinter
-PHYSIINTER_BIN="$root/target/debug/physiinter" python3 -m pytest -q training/tests
-PHYSIINTER_BIN="$root/target/debug/physiinter" training/smoke.sh
+PHYSIINTER_BIN="$PHYSIINTER_TARGET_DIR/debug/physiinter" "$PHYSIINTER_PYTHON" -m pytest -q training/tests
+PHYSIINTER_BIN="$PHYSIINTER_TARGET_DIR/debug/physiinter" training/smoke.sh
 
 echo
 if [[ "$warnings" == 1 ]]; then
