@@ -202,3 +202,25 @@ fn interhuman_nan_and_missing_pieces_are_rejected() {
     let e = dataset::build(&[d.path().to_path_buf()], &raw(), None).unwrap_err().to_string();
     assert!(e.contains("1001.txt"), "{e}");
 }
+
+#[test]
+fn physical_mapping_through_the_tracker_keeps_clips_consistent() {
+    let d = cmu_subset(
+        &["20_11.bvh", "21_11.bvh"],
+        r#"{"clips": [{"files": ["20_11.bvh", "21_11.bvh"], "captions": ["two people high five"]}]}"#,
+    );
+    let (map, stats) = dataset::tracker_mapping(0.5).unwrap();
+    let opts = BuildOptions { swap: false, ..Default::default() };
+    let ds = dataset::build(&[d.path().to_path_buf()], &opts, Some(&map)).unwrap();
+    let st = stats.lock().clone();
+    assert_eq!(st.mapped + st.failed, 1);
+    assert_eq!(ds.samples.len(), 2 * st.mapped);
+    let sk = Skeleton::standard();
+    for s in &ds.samples {
+        assert!(s.mapped);
+        // the mapped clip is rebuilt from simulated rotations: positions agree with FK
+        let (max, _) = s.clip.consistency(&sk);
+        assert!(max < 1e-3, "{}: pos vs FK {max} m", s.name);
+    }
+    assert!(st.penetration_mm[1] <= st.penetration_mm[0] + 1.0, "{st:?}");
+}

@@ -381,3 +381,33 @@ fn missing_or_wrong_runtime_library_is_a_clear_error() {
     assert!(Generator::new(&cfg).is_ok());
     still_usable();
 }
+
+#[test]
+fn physics_is_on_by_default_and_reported() {
+    let g = generator();
+    let r = Request { frames: Some(60), steps: Some(3), seed: 5, ..Request::new("two people shake hands") };
+    assert!(r.physics, "physics must be on by default");
+    let (clip, rep) = gen_ok(&g, &r);
+    let map = rep.mapping.as_ref().expect("a request with physics returns the tracker's report");
+    assert!(rep.physics);
+    assert_eq!((clip.persons(), clip.frames()), (2, 60));
+    assert!(clip.data().iter().all(|v| v.is_finite()));
+    let (max, _) = clip.consistency(&Skeleton::standard());
+    assert!(max < 2e-3, "mapped clip: positions and FK of rotations differ by {max} m");
+    assert_eq!(rep.before, map.before);
+    assert_eq!(rep.after, map.after);
+    assert!(rep.timings.physics_ms > 0.0);
+    assert!(
+        rep.after.penetration_mm < rep.before.penetration_mm,
+        "mapping must reduce ground penetration ({} -> {} mm)",
+        rep.before.penetration_mm,
+        rep.after.penetration_mm
+    );
+    // The mapped clip differs from the kinematic one, and the whole pipeline is deterministic.
+    let (kin, krep) = gen_ok(&g, &Request { physics: false, ..r.clone() });
+    assert!(krep.mapping.is_none());
+    assert_eq!(krep.before, krep.after);
+    assert_eq!(krep.before, rep.before, "physics must start from the same kinematic clip");
+    assert_ne!(kin.data(), clip.data());
+    assert_eq!(gen_ok(&g, &r).0.data(), clip.data(), "same request + seed with physics");
+}

@@ -110,6 +110,91 @@ struct Source {
 /// Physical mapping of many clips: returns, per clip, the mapped clip or why it failed.
 pub type MapFn<'a> = dyn Fn(&[Clip]) -> Vec<std::result::Result<Clip, String>> + 'a;
 
+/// What physical mapping did to the dataset's clips (summed over successful clips).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct MappingStats {
+    /// Clips mapped successfully.
+    pub mapped: usize,
+    /// Clips whose mapping failed (dropped).
+    pub failed: usize,
+    /// Mean tracking error over mapped clips, mm.
+    pub mean_tracking_error_mm: f32,
+    /// Mean success rate over mapped clips.
+    pub mean_success_rate: f32,
+    /// Mean penetration before → after, mm.
+    pub penetration_mm: [f32; 2],
+    /// Mean float before → after, mm.
+    pub float_mm: [f32; 2],
+    /// Mean skate before → after, cm/s.
+    pub skate_cm_s: [f32; 2],
+    /// Mean interpenetration before → after, cm³.
+    pub interpenetration_cm3: [f32; 2],
+    /// Wall-clock seconds of the whole mapping call.
+    pub wall_s: f64,
+    /// Threads used (rayon).
+    pub threads: usize,
+}
+
+/// Physical mapping through the tracker (`tracker::map_clips`, parallel over clips): a clip
+/// fails when mapping errors or its success rate is below `min_success`.
+pub fn tracker_mapping(
+    min_success: f32,
+) -> Result<(impl Fn(&[Clip]) -> Vec<std::result::Result<Clip, String>>, std::sync::Arc<parking_lot::Mutex<MappingStats>>)> {
+    use crate::tracker::{map_clips, BodyModel, TrackerConfig};
+    let cfg = TrackerConfig::default();
+    let model = BodyModel::standard(&cfg)?;
+    let stats = std::sync::Arc::new(parking_lot::Mutex::new(MappingStats::default()));
+    let st = stats.clone();
+    let f = move |clips: &[Clip]| {
+        let t0 = std::time::Instant::now();
+        let res = map_clips(&model, &cfg, clips);
+        let mut s = st.lock();
+        s.threads = rayon::current_num_threads();
+        let mut out = Vec::with_capacity(res.len());
+        let mut acc = [0f64; 10];
+        for r in res {
+            match r {
+                Ok((c, rep)) if rep.success_rate >= min_success => {
+                    s.mapped += 1;
+                    let v = [
+                        rep.tracking_error_mm, rep.success_rate, rep.before.penetration_mm,
+                        rep.after.penetration_mm, rep.before.float_mm, rep.after.float_mm,
+                        rep.before.skate_cm_s, rep.after.skate_cm_s, rep.before.interpenetration_cm3.unwrap_or(0.0),
+                        rep.after.interpenetration_cm3.unwrap_or(0.0),
+                    ];
+                    for (a, x) in acc.iter_mut().zip(v) {
+                        *a += x as f64;
+                    }
+                    out.push(Ok(c));
+                }
+                Ok((_, rep)) => {
+                    s.failed += 1;
+                    out.push(Err(format!(
+                        "physical mapping lost tracking on {:.0} % of person-frames (success rate {:.2} < {min_success})",
+                        (1.0 - rep.success_rate) * 100.0,
+                        rep.success_rate
+                    )))
+                }
+                Err(e) => {
+                    s.failed += 1;
+                    out.push(Err(format!("physical mapping failed: {e}")))
+                }
+            }
+        }
+        let n = s.mapped.max(1) as f64;
+        let m = |i: usize| (acc[i] / n) as f32;
+        s.mean_tracking_error_mm = m(0);
+        s.mean_success_rate = m(1);
+        s.penetration_mm = [m(2), m(3)];
+        s.float_mm = [m(4), m(5)];
+        s.skate_cm_s = [m(6), m(7)];
+        s.interpenetration_cm3 = [m(8), m(9)];
+        s.wall_s = t0.elapsed().as_secs_f64();
+        out
+    };
+    Ok((f, stats))
+}
+
 /// Loads the persons of one BVH take (one file per person, one world frame) at 30 fps.
 pub fn load_bvh_take(paths: &[PathBuf], fps_override: Option<f32>) -> Result<Clip> {
     let opts = crate::io::ImportOptions { fps_override, ..Default::default() };

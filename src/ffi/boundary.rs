@@ -411,6 +411,15 @@ pub unsafe fn options_in<T: Copy + Default>(ptr: *const T, name: &str) -> FfiRes
             format!("`{name}->struct_size` is {size}; set it to sizeof the struct (use the *_default function)"),
         ));
     }
+    // A smaller (older) struct always ends on a multiple of its alignment; a size that does not
+    // would cut a field in two — for a pointer field, half the caller's pointer and half the
+    // default's, i.e. a wild pointer.
+    if size < std::mem::size_of::<T>() && size % std::mem::align_of::<T>() != 0 {
+        return Err(FfiError::new(
+            PHYSIINTER_INVALID_STRUCT_SIZE,
+            format!("`{name}->struct_size` is {size}, which ends inside a field; set it to sizeof the struct"),
+        ));
+    }
     let mut value = T::default();
     let n = size.min(std::mem::size_of::<T>());
     // SAFETY: `ptr` is valid for `size >= n` bytes (caller contract); `value` for

@@ -287,7 +287,7 @@ pub unsafe extern "C" fn physiinter_generator_new(
         } else {
             Some(unsafe { path_in(c.ort_library, "config->ort_library") }?.to_path_buf())
         };
-        let cfg = GeneratorConfig { model_dir, ort_library, threads: c.threads as usize };
+        let cfg = GeneratorConfig { ort_library, threads: c.threads as usize, ..GeneratorConfig::new(model_dir) };
         let g = Generator::new(&cfg)?;
         out.write(physiinter_generator::new_arc(GeneratorHandle {
             generator: Arc::new(g),
@@ -325,7 +325,9 @@ pub unsafe extern "C" fn physiinter_generate(
     out_report: *mut *const physiinter_report,
 ) -> physiinter_status {
     guard("physiinter_generate", || {
-        let h = unsafe { physiinter_generator::arc_ref(generator, "generator") }?;
+        // Hold a reference for the whole call: a host thread freeing the generator meanwhile
+        // only drops its own reference (no use after free).
+        let h = unsafe { physiinter_generator::arc_clone(generator, "generator") }?;
         let out = unsafe { Out::new(out_clip, "out_clip") }?;
         let out_rep = unsafe { Out::optional(out_report, "out_report") }?;
         let req = unsafe { request_in(request) }?;
@@ -443,7 +445,9 @@ pub unsafe extern "C" fn physiinter_job_wait(
     out_report: *mut *const physiinter_report,
 ) -> physiinter_status {
     guard("physiinter_job_wait", || {
-        let j = unsafe { physiinter_job::arc_ref(job, "job") }?;
+        // Hold a reference while blocked: `physiinter_job_free` from another thread then
+        // cancels the job and this call returns `PHYSIINTER_CANCELLED` (no use after free).
+        let j = unsafe { physiinter_job::arc_clone(job, "job") }?;
         let out = unsafe { Out::new(out_clip, "out_clip") }?;
         let out_rep = unsafe { Out::optional(out_report, "out_report") }?;
         take_into(j.job.wait(), out, out_rep)
@@ -454,7 +458,13 @@ pub unsafe extern "C" fn physiinter_job_wait(
 /// one denoising step, or the current post-processing stage). NULL is a no-op.
 #[no_mangle]
 pub unsafe extern "C" fn physiinter_job_free(job: *const physiinter_job) {
-    guard_value("physiinter_job_free", (), || unsafe { physiinter_job::free_arc(job) })
+    guard_value("physiinter_job_free", (), || unsafe {
+        // Cancel first: a `physiinter_job_wait` still holding the job must not wait for all of it.
+        if let Ok(j) = physiinter_job::arc_ref(job, "job") {
+            j.job.cancel();
+        }
+        physiinter_job::free_arc(job)
+    })
 }
 
 /// Copy the report as one JSON object (UTF-8; keys as in `physiinter generate --json`:

@@ -32,8 +32,10 @@ pub use runtime::{Runtime, ORT_LIB_ENV};
 pub use text::TextInfo;
 
 use crate::error::{Error, Result};
+use crate::metrics::ClipMetrics;
 use crate::motion::Clip;
 use crate::skeleton::Skeleton;
+use crate::tracker::{BodyModel, MapReport, TrackerConfig};
 
 /// Environment variable naming the default model bundle folder.
 pub const MODEL_DIR_ENV: &str = "PHYSIINTER_MODEL";
@@ -59,12 +61,19 @@ pub struct GeneratorConfig {
     pub ort_library: Option<PathBuf>,
     /// Intra-op threads per ONNX session; 0 = the number of available cores (at most 8).
     pub threads: usize,
+    /// The physical mapping's settings (used when a request has `physics` on).
+    pub tracker: TrackerConfig,
 }
 
 impl GeneratorConfig {
     /// A configuration for the bundle at `model_dir`, everything else default.
     pub fn new(model_dir: impl Into<PathBuf>) -> GeneratorConfig {
-        GeneratorConfig { model_dir: model_dir.into(), ort_library: None, threads: 0 }
+        GeneratorConfig {
+            model_dir: model_dir.into(),
+            ort_library: None,
+            threads: 0,
+            tracker: TrackerConfig::default(),
+        }
     }
 }
 
@@ -210,6 +219,12 @@ pub struct Report {
     pub reconstruction_shift_mm: f32,
     /// Whether physical mapping ran.
     pub physics: bool,
+    /// Metrics of the generated clip before physical mapping (DESIGN.md §5).
+    pub before: ClipMetrics,
+    /// Metrics of the returned clip (after physical mapping; equal to `before` when it is off).
+    pub after: ClipMetrics,
+    /// The tracker's report (tracking error, success rate, assist, failures) when physics ran.
+    pub mapping: Option<MapReport>,
     /// Timings.
     pub timings: Timings,
     /// Total wall-clock time, seconds.
@@ -222,6 +237,8 @@ pub struct Generator {
     bundle: Bundle,
     text: text::TextEncoder,
     skeleton: Skeleton,
+    body: BodyModel,
+    tracker: TrackerConfig,
     load_seconds: f64,
 }
 
@@ -245,6 +262,7 @@ impl Generator {
     /// [`Error::Runtime`] when ONNX Runtime rejects a model.
     pub fn new(cfg: &GeneratorConfig) -> Result<Generator> {
         let t0 = Instant::now();
+        let body = BodyModel::standard(&cfg.tracker)?;
         let runtime = runtime::load(cfg.ort_library.as_deref())?;
         let bundle = Bundle::open(&runtime, &cfg.model_dir, auto_threads(cfg.threads))?;
         let text = text::TextEncoder::new(&bundle.tokenizer_path, &bundle.manifest.text_encoder)?;
@@ -253,6 +271,8 @@ impl Generator {
             bundle,
             text,
             skeleton: Skeleton::standard(),
+            body,
+            tracker: cfg.tracker.clone(),
             load_seconds: t0.elapsed().as_secs_f64(),
         })
     }
@@ -413,16 +433,26 @@ impl Generator {
         let shift = post::position_shift(&clip, raw_clip.data());
         timings.post_ms = tp.elapsed().as_secs_f64() * 1e3;
 
-        if req.physics {
+        let (before, after, mapping) = if req.physics {
             if !progress(&Progress::at(Stage::Physics, ts.len(), ts.len())) {
                 return Err(Error::Cancelled);
             }
-            return Err(Error::Model(
-                "physical mapping is not available in this build yet (the tracker is pending); \
-                 generate with physics off"
-                    .into(),
-            ));
-        }
+            let tm = Instant::now();
+            let (mapped, rep) = crate::tracker::map_clip(&self.body, &self.tracker, &clip)?;
+            timings.physics_ms = tm.elapsed().as_secs_f64() * 1e3;
+            if !rep.failed_frames.is_empty() {
+                warnings.push(format!(
+                    "the physical mapping lost track {} time(s) and recovered; success rate {:.1}%",
+                    rep.recoveries.max(rep.failed_frames.len()),
+                    100.0 * rep.success_rate
+                ));
+            }
+            clip = mapped;
+            (rep.before.clone(), rep.after.clone(), Some(rep))
+        } else {
+            let m = crate::metrics::compute(&clip)?;
+            (m.clone(), m, None)
+        };
         clip.text = Some(text.to_string());
         progress(&Progress::at(Stage::Done, ts.len(), ts.len()));
         let report = Report {
@@ -440,6 +470,9 @@ impl Generator {
             raw_pos_rot_mpjpe_mm: raw_mpjpe * 1e3,
             reconstruction_shift_mm: shift * 1e3,
             physics: req.physics,
+            before,
+            after,
+            mapping,
             timings,
             seconds_wall: t0.elapsed().as_secs_f64(),
         };

@@ -89,6 +89,7 @@ pub fn probe_library(path: &Path) -> Result<String> {
             path.display()
         )));
     }
+    check_elf_complete(path)?;
     // SAFETY: loading a shared library runs its initialisers; the caller named this file as the
     // ONNX Runtime library. The handle is dropped (dlclose) at the end of this function.
     let lib = unsafe { libloading::Library::new(path) }.map_err(|e| {
@@ -124,6 +125,40 @@ pub fn probe_library(path: &Path) -> Result<String> {
             path.display()
         ))),
     }
+}
+
+/// Refuses a truncated ELF library before `dlopen`: glibc maps the file's load segments and
+/// touches them, so a segment that reaches past the end of the file kills the process with
+/// SIGBUS instead of failing. Files that are not 64-bit little-endian ELF are left to `dlopen`.
+fn check_elf_complete(path: &Path) -> Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    let truncated = |what: &str| {
+        Err(Error::Model(format!(
+            "cannot load ONNX Runtime library {}: the file is truncated ({what})",
+            path.display()
+        )))
+    };
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = f.metadata().map_err(|e| Error::io(path, e))?.len();
+    let mut eh = [0u8; 64];
+    if f.read_exact(&mut eh).is_err() || &eh[..4] != b"\x7fELF" || eh[4] != 2 || eh[5] != 1 {
+        return Ok(());
+    }
+    let u16_at = |b: &[u8], o: usize| u16::from_le_bytes([b[o], b[o + 1]]) as u64;
+    let u64_at = |b: &[u8], o: usize| u64::from_le_bytes(b[o..o + 8].try_into().expect("8 bytes"));
+    let (phoff, phentsize, phnum) = (u64_at(&eh, 0x20), u16_at(&eh, 0x36), u16_at(&eh, 0x38));
+    if phentsize < 56 || phoff.checked_add(phentsize * phnum).is_none_or(|end| end > len) {
+        return truncated("program headers missing");
+    }
+    let mut ph = vec![0u8; (phentsize * phnum) as usize];
+    f.seek(SeekFrom::Start(phoff)).and_then(|_| f.read_exact(&mut ph)).map_err(|e| Error::io(path, e))?;
+    for h in ph.chunks_exact(phentsize as usize) {
+        let (p_type, p_offset, p_filesz) = (u32::from_le_bytes([h[0], h[1], h[2], h[3]]), u64_at(h, 8), u64_at(h, 32));
+        if p_type == 1 && p_offset.checked_add(p_filesz).is_none_or(|end| end > len) {
+            return truncated(&format!("a load segment ends at byte {}, the file has {len}", p_offset.saturating_add(p_filesz)));
+        }
+    }
+    Ok(())
 }
 
 /// Loads (once per process) and returns the runtime from `explicit` or the default lookup.

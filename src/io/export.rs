@@ -141,7 +141,15 @@ pub fn save_bvh_clip(clip: &Clip, out_prefix: &Path) -> Result<Vec<PathBuf>> {
     for p in 0..clip.persons() {
         let path = out_prefix.with_file_name(format!("{file_name}_{p}.bvh"));
         let text = try_clip_to_bvh_string(clip, p)?;
-        std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+        // Write a temporary file next to the target, then rename it over the target: a full
+        // disk or a failed write leaves an existing file as it was and no partial file.
+        static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let seq = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp = out_prefix.with_file_name(format!(".{file_name}_{p}.bvh.{}-{seq}.tmp", std::process::id()));
+        std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, &path)).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            Error::io(&path, e)
+        })?;
         paths.push(path);
     }
     Ok(paths)

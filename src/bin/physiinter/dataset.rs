@@ -54,6 +54,12 @@ struct BuildArgs {
     /// Do not add role-swapped copies.
     #[arg(long)]
     no_swap: bool,
+    /// Smallest tracker success rate for a mapped clip to be kept.
+    #[arg(long, default_value_t = 0.9)]
+    min_success: f32,
+    /// Threads for physical mapping (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
 }
 
 /// Runs `physiinter dataset`.
@@ -74,7 +80,18 @@ fn build(b: BuildArgs) -> Result<()> {
         mirror: !b.no_mirror,
         swap: !b.no_swap,
     };
-    let ds = dataset::build(&b.sources, &opts, None)?;
+    let (ds, stats) = if b.raw {
+        (dataset::build(&b.sources, &opts, None)?, None)
+    } else {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(b.threads)
+            .build()
+            .map_err(|e| physiinter::Error::invalid(format!("thread pool: {e}")))?;
+        let (map, stats) = dataset::tracker_mapping(b.min_success)?;
+        let ds = pool.install(|| dataset::build(&b.sources, &opts, Some(&map)))?;
+        let st = stats.lock().clone();
+        (ds, Some(st))
+    };
     let build_s = t0.elapsed().as_secs_f64();
     ds.write_npz(&b.out)?;
     for (name, why) in &ds.dropped {
@@ -91,6 +108,7 @@ fn build(b: BuildArgs) -> Result<()> {
         "frames_total": ds.samples.iter().map(|s| s.clip.frames()).sum::<usize>(),
         "max_frames": ds.max_frames(),
         "dropped": ds.dropped.iter().map(|(n, w)| serde_json::json!({"name": n, "reason": w})).collect::<Vec<_>>(),
+        "mapping": stats,
         "build_seconds": build_s,
         "total_seconds": t0.elapsed().as_secs_f64(),
     });

@@ -83,9 +83,9 @@ fn bar(p: &Progress) {
 pub fn run(a: Args) -> Result<()> {
     let t0 = Instant::now();
     let cfg = GeneratorConfig {
-        model_dir: a.model.clone().unwrap_or_else(physiinter::generator::default_model_dir),
         ort_library: a.ort_lib.clone(),
         threads: a.threads,
+        ..GeneratorConfig::new(a.model.clone().unwrap_or_else(physiinter::generator::default_model_dir))
     };
     let gen = Generator::new(&cfg)?;
     let req = Request {
@@ -118,7 +118,7 @@ pub fn run(a: Args) -> Result<()> {
     let png_path = PathBuf::from(format!("{}.png", a.out.display()));
     let png = physiinter::render::filmstrip_png(&clip, &physiinter::render::RenderOptions::default())?;
     std::fs::write(&png_path, png).map_err(|e| Error::io(&png_path, e))?;
-    let metrics = physiinter::metrics::compute(&clip)?;
+    let metrics = &report.after;
     let seconds_wall = t0.elapsed().as_secs_f64();
     if a.json {
         let mut v = serde_json::to_value(&report).map_err(|e| Error::Runtime(e.to_string()))?;
@@ -126,13 +126,6 @@ pub fn run(a: Args) -> Result<()> {
         obj.insert("seconds_wall".into(), seconds_wall.into());
         obj.insert("seconds_generate".into(), report.seconds_wall.into());
         obj.insert("load_seconds".into(), gen.load_seconds().into());
-        if !obj.contains_key("after") {
-            obj.insert("after".into(), serde_json::to_value(&metrics).map_err(|e| Error::Runtime(e.to_string()))?);
-        }
-        if !obj.contains_key("before") || obj["before"].is_null() {
-            let before = obj["after"].clone();
-            obj.insert("before".into(), before);
-        }
         let files: Vec<String> =
             bvhs.iter().chain(std::iter::once(&png_path)).map(|p| p.display().to_string()).collect();
         obj.insert("files".into(), files.into());
@@ -163,14 +156,28 @@ pub fn run(a: Args) -> Result<()> {
             "consistency raw pos-vs-rot MPJPE {:.1} mm; clip built from {:?}",
             report.raw_pos_rot_mpjpe_mm, report.reconstruction
         );
-        println!(
-            "metrics     penetration {:.1} mm, float {:.1} mm, skate {:.2} cm/s, interpenetration {} cm3, pos-vs-rot {:.1} mm",
-            metrics.penetration_mm,
-            metrics.float_mm,
-            metrics.skate_cm_s,
-            metrics.interpenetration_cm3.map_or("n/a".to_string(), |v| format!("{v:.1}")),
-            metrics.mpjpe_pos_rot_mm
-        );
+        let line = |name: &str, m: &physiinter::metrics::ClipMetrics| {
+            println!(
+                "{name:<11} penetration {:.1} mm, float {:.1} mm, skate {:.2} cm/s, interpenetration {} cm3, pos-vs-rot {:.2} mm",
+                m.penetration_mm,
+                m.float_mm,
+                m.skate_cm_s,
+                m.interpenetration_cm3.map_or("n/a".to_string(), |v| format!("{v:.1}")),
+                m.mpjpe_pos_rot_mm
+            )
+        };
+        if let Some(map) = &report.mapping {
+            line("before", &report.before);
+            line("after", metrics);
+            println!(
+                "physics     tracking error {:.1} mm, success {:.1}%, assist {:.2} of body weight",
+                map.tracking_error_mm,
+                100.0 * map.success_rate,
+                map.assist.mean_force_fraction
+            );
+        } else {
+            line("metrics", metrics);
+        }
         for p in bvhs.iter().chain(std::iter::once(&png_path)) {
             println!("wrote       {}", p.display());
         }
@@ -203,6 +210,10 @@ pub struct BenchArgs {
     /// Skip the physical mapping in the timed generations.
     #[arg(long)]
     pub no_physics: bool,
+    /// Clips generated (physics off) to compare building the clip from the predicted positions
+    /// with building it from the predicted rotations; 0 skips the comparison.
+    #[arg(long, default_value_t = 4)]
+    pub compare: usize,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -230,7 +241,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
     let t = Instant::now();
     let rt = physiinter::generator::runtime::load(a.ort_lib.as_deref())?;
     let runtime_ms = t.elapsed().as_secs_f64() * 1e3;
-    let cfg = GeneratorConfig { model_dir: model_dir.clone(), ort_library: a.ort_lib.clone(), threads: a.threads };
+    let cfg = GeneratorConfig { ort_library: a.ort_lib.clone(), threads: a.threads, ..GeneratorConfig::new(&model_dir) };
     let gen = Generator::new(&cfg)?;
     let load_ms = gen.load_seconds() * 1e3;
     let m = gen.manifest().clone();
@@ -277,6 +288,58 @@ pub fn bench(a: BenchArgs) -> Result<()> {
     let peak_mib = peak_rss_mib();
     let metrics = physiinter::metrics::compute(&clip)?;
     let step_ms = median(&mut step);
+
+    // Positions (IK→FK) vs rotations (FK) as the source of the final clip, same raw samples.
+    let prompts = [
+        "two people shake hands",
+        "one person pushes the other",
+        "two people dance together",
+        "a person hugs the other",
+        "two people walk towards each other and wave",
+        "one person kicks and the other steps back",
+    ];
+    let mut cmp = serde_json::Map::new();
+    if a.compare > 0 {
+        for how in [Reconstruction::Positions, Reconstruction::Rotations] {
+            let mut acc = [0.0f64; 7];
+            for k in 0..a.compare {
+                let r = Request {
+                    text: prompts[k % prompts.len()].to_string(),
+                    seed: 1000 + k as u64,
+                    physics: false,
+                    reconstruction: how,
+                    ..req.clone()
+                };
+                let (c, rep) = gen.generate(&r, |_| true)?;
+                let mm = physiinter::metrics::compute(&c)?;
+                for (s, v) in acc.iter_mut().zip([
+                    rep.reconstruction_shift_mm as f64,
+                    rep.raw_pos_rot_mpjpe_mm as f64,
+                    mm.skate_cm_s as f64,
+                    mm.foot_contact_mm as f64,
+                    mm.jerk as f64,
+                    mm.penetration_mm as f64,
+                    mm.float_mm as f64,
+                ]) {
+                    *s += v / a.compare as f64;
+                }
+            }
+            let key = if how == Reconstruction::Positions { "from_positions" } else { "from_rotations" };
+            cmp.insert(
+                key.into(),
+                serde_json::json!({
+                    "shift_from_predicted_positions_mm": acc[0],
+                    "raw_pos_rot_mpjpe_mm": acc[1],
+                    "skate_cm_s": acc[2],
+                    "foot_contact_mm": acc[3],
+                    "jerk": acc[4],
+                    "penetration_mm": acc[5],
+                    "float_mm": acc[6],
+                }),
+            );
+        }
+        cmp.insert("clips".into(), a.compare.into());
+    }
 
     // One denoising step of the InterGen-sized denoiser through the same runtime.
     let intergen = if a.intergen.join("manifest.json").is_file() {
@@ -349,6 +412,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         "peak_rss_mib": peak_mib,
         "metrics": metrics,
         "raw_pos_rot_mpjpe_mm": rep.raw_pos_rot_mpjpe_mm,
+        "reconstruction_compare": cmp,
         "intergen": intergen,
     });
     if a.json {
@@ -373,6 +437,17 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         );
         if let Some(p) = peak_mib {
             println!("  peak RSS (VmHWM)   {p:8.1} MiB");
+        }
+        if let (Some(p), Some(r)) = (cmp.get("from_positions"), cmp.get("from_rotations")) {
+            println!("  clip source (mean of {} clips, no physics): from positions | from rotations", a.compare);
+            for k in ["shift_from_predicted_positions_mm", "skate_cm_s", "foot_contact_mm", "jerk"] {
+                println!(
+                    "    {k:<34} {:10.2} | {:10.2}",
+                    p[k].as_f64().unwrap_or(f64::NAN),
+                    r[k].as_f64().unwrap_or(f64::NAN)
+                );
+            }
+            println!("    raw pos-vs-rot MPJPE (model output) {:8.2} mm", p["raw_pos_rot_mpjpe_mm"].as_f64().unwrap_or(f64::NAN));
         }
         match &j["intergen"] {
             serde_json::Value::Null => println!(
