@@ -295,10 +295,10 @@ fn bad_input_gives_clear_errors() {
     assert!(fid_star(&[c.clone()], &[rest_clip(5, |_| standing_root())]).is_err());
     // FID*: empty sets and mismatched person counts.
     let one = rest_clip(5, |_| standing_root());
-    assert!(matches!(fid_star(&[], &[one.clone()]), Err(Error::InvalidArgument(_))));
+    assert!(matches!(fid_star(&[], std::slice::from_ref(&one)), Err(Error::InvalidArgument(_))));
     let sk = Skeleton::standard();
     let two = Clip::from_rotations(&sk, FPS, &[rest_track(5, 0.0, |_| standing_root()), rest_track(5, 0.0, |_| standing_root() + Vec3::X * 2.0)]).unwrap();
-    let e = fid_star(&[one.clone()], &[two.clone()]).unwrap_err();
+    let e = fid_star(std::slice::from_ref(&one), std::slice::from_ref(&two)).unwrap_err();
     assert!(e.to_string().contains("same number of persons"), "{e}");
     // Hand contact needs two persons; a contact mask of the wrong length is rejected.
     assert!(hand_gaps_m(&one).is_err());
@@ -467,4 +467,15 @@ fn cmu_takes_behave_as_described() {
     let mask = contact_mask(&jumps).unwrap();
     let (contact, flight) = float_split_mm(&jumps, &mask).unwrap();
     assert!(flight > 3.0 * contact, "contact {contact} mm, flight {flight} mm");
+}
+
+#[test]
+fn one_frame_and_short_clips_are_measured() {
+    let c = rest_clip(1, |_| standing_root() - Vec3::Y * 0.02);
+    let m = compute(&c).unwrap();
+    assert_eq!((m.frames, m.skate_cm_s, m.pfc, m.jerk), (1, 0.0, 0.0, 0.0));
+    assert!((m.penetration_mm - 20.0).abs() < 1.0);
+    let s = compute_series(&rest_clip(3, |_| standing_root())).unwrap();
+    assert_eq!(s.lowest_surface_m.len(), 3);
+    assert!(s.worst_penetration_frames(5).iter().all(|&(_, d)| d < 1e-3));
 }

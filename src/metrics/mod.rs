@@ -5,6 +5,11 @@
 //! All physical metrics measure the sphere body ([`body`]) placed on the 24 FK joint positions
 //! of each person-frame ([`crate::Clip::fk_positions`], standard skeleton), ground at y = 0.
 //! Per-person values are averaged over frames, then over persons.
+//!
+//! PFC follows EDGE's published evaluation code (`calc_physical_score`): the normalized root
+//! acceleration times the *product* of the left and right feet's speeds (each foot the slower of
+//! its ankle and toe joints). DESIGN.md §5's wording ("times the smaller of the left and right
+//! foot speeds") differs; the code is what published PFC numbers mean, so it is used here.
 
 pub mod body;
 pub mod contact;

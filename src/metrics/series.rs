@@ -305,20 +305,20 @@ fn pfc_terms(b: &Bodies, p: usize, fps: f32, out: &mut [f32]) {
         return;
     }
     let mut max_a = 0.0f32;
-    for t in 2..nf {
+    for (t, o) in out.iter_mut().enumerate().take(nf).skip(2) {
         let r0 = b.joints(p, t - 2)[joint::PELVIS];
         let r1 = b.joints(p, t - 1)[joint::PELVIS];
         let r2 = b.joints(p, t)[joint::PELVIS];
         let mut a = (r2 - 2.0 * r1 + r0) * fps * fps;
         a.y = a.y.max(0.0);
         let m = a.length();
-        out[t] = m;
+        *o = m;
         max_a = max_a.max(m);
     }
     let scale = 30.0f32.recip() * fps;
-    for t in 2..nf {
+    for (t, o) in out.iter_mut().enumerate().take(nf).skip(2) {
         if max_a <= 0.0 {
-            out[t] = 0.0;
+            *o = 0.0;
             continue;
         }
         let (j0, j1) = (b.joints(p, t - 1), b.joints(p, t));
@@ -328,6 +328,6 @@ fn pfc_terms(b: &Bodies, p: usize, fps: f32, out: &mut [f32]) {
         };
         let left = h(joint::LEFT_ANKLE).min(h(joint::LEFT_FOOT));
         let right = h(joint::RIGHT_ANKLE).min(h(joint::RIGHT_FOOT));
-        out[t] = out[t] / max_a * left * right;
+        *o = *o / max_a * left * right;
     }
 }
