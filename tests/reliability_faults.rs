@@ -347,8 +347,13 @@ fn panicking_or_cancelling_progress_callbacks() {
     // boundary before an unwind could reach the library — not testable in-process.
 }
 
-#[derive(Clone, Copy)]
 struct SendPtr<T>(*const T);
+impl<T> Clone for SendPtr<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for SendPtr<T> {}
 unsafe impl<T> Send for SendPtr<T> {}
 
 #[test]
