@@ -178,7 +178,7 @@ impl Manifest {
         if self.frames_per_token == 0 || self.frames_per_token > 64 {
             return e(format!("frames_per_token {} is out of range", self.frames_per_token));
         }
-        if self.max_frames % self.frames_per_token != 0 {
+        if !self.max_frames.is_multiple_of(self.frames_per_token) {
             return e(format!(
                 "max_frames {} is not a multiple of frames_per_token {}",
                 self.max_frames, self.frames_per_token

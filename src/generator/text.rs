@@ -30,11 +30,14 @@ pub struct TextInfo {
     pub cached: bool,
 }
 
+/// A cached prompt: text, embedding, tokenization facts.
+type CacheEntry = (String, std::sync::Arc<[f32]>, TextInfo);
+
 /// The prompt encoder of one bundle (the ONNX session itself lives in the bundle).
 pub struct TextEncoder {
     tokenizer: tokenizers::Tokenizer,
     spec: TextEncoderSpec,
-    cache: Mutex<VecDeque<(String, std::sync::Arc<[f32]>, TextInfo)>>,
+    cache: Mutex<VecDeque<CacheEntry>>,
 }
 
 impl std::fmt::Debug for TextEncoder {
