@@ -73,7 +73,8 @@ def main(argv=None) -> None:
         f"- Physically mapped samples: {mapped} of {len(names)}"
         + (" (physical mapping was not yet available in the library when this bundle was trained: the data is raw"
            " retargeted mocap)." if mapped == 0 else "."),
-        f"- Held out (never trained on): {', '.join(info['heldout']) or 'none'}.",
+        f"- Held out (never trained on, with their mirrored/swapped copies): "
+        f"{', '.join(sorted({h.split('~')[0] for h in info['heldout']})) or 'none'}.",
         "- Sources and licences: CMU Graphics Lab Motion Capture Database (free for research and commercial use,"
         " not to be resold as data); DeepMimic reference motions from the pybullet wheel (zlib licence).",
         f"- Acknowledgement: \"{ACK}\"",
@@ -105,15 +106,17 @@ def main(argv=None) -> None:
         "",
     ]
     if ev:
-        L += ["## Generated samples (measured)", "", ev["text"], ""]
+        L += ["## Generated samples (measured)", "", ev["text"], "",
+              "Wall time per clip is that of the debug-profile CLI on the shared machine (load ≈ 10 during the"
+              " measurement), model load included; see `physiinter bench generate` for the runtime's own numbers.", ""]
     L += [
         "## What it can and cannot do",
         "- Can: produce two-person clips (up to 300 frames at 30 fps, multiples of 4 frames) fast on a CPU that"
         " follow coarse prompts close to its training captions — walking side by side, one following the"
         " other, facing each other, simple single-person actions (walk, run, jump, kick, punch, dance, spin)"
         " for each person, and the few real CMU interactions (linked arms, holding hands, high five, comforting,"
-        " stumbling, jumping jacks, throwing).",
-        "- Cannot: follow open-vocabulary prompts reliably (≈ 25 real clips plus composed pairs is tiny next to"
+        " stumbling, throwing; the jumping-jacks take is held out).",
+        "- Cannot: follow open-vocabulary prompts reliably (26 real source clips plus composed pairs is tiny next to"
         " InterHuman's 7,779), produce fine hand contact, or keep the pair physically valid without the"
         " library's physical mapping (run generation with physics on). Composed pairs have no true"
         " interaction between the persons. Trained for minutes on a CPU; expect jitter and drift.",
