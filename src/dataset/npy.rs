@@ -160,7 +160,11 @@ pub fn read_npy_f32(bytes: &[u8], name: &str) -> Result<(Vec<usize>, Vec<f32>)> 
         .filter(|s| !s.is_empty())
         .map(|s| s.parse::<usize>().map_err(|_| perr(format!("bad shape entry {s:?}"))))
         .collect::<Result<_>>()?;
-    let n: usize = shape.iter().product();
+    let n = shape
+        .iter()
+        .try_fold(1usize, |a, &d| a.checked_mul(d))
+        .filter(|n| n.checked_mul(itemsize).is_some())
+        .ok_or_else(|| perr(format!("shape {shape:?} has more values than can be addressed")))?;
     let data = &bytes[start + hlen..];
     if data.len() < n * itemsize {
         return Err(perr(format!("{} data bytes for {n} values of {itemsize} bytes", data.len())));
