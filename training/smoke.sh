@@ -9,17 +9,18 @@ bin="${PHYSIINTER_BIN:-$root/target/debug/physiinter}"
 [ -x "$bin" ] || cargo build --quiet
 export PHYSIINTER_BIN="$bin"
 export HF_HUB_OFFLINE=1 TRANSFORMERS_OFFLINE=1
+py="${PHYSIINTER_PYTHON:-python3}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 cmu="$root/../shared/data/cmu"
-mode="--raw"   # physical mapping of the smoke set is exercised by the dataset tests
+mode=""   # physical mapping on (the paper's data augmentation)
 "$bin" dataset build "$cmu" tests/fixtures/interhuman -c training/captions/cmu.json -o "$work/data.npz" $mode > "$work/build.json"
-python3 - "$work/build.json" <<'PY'
+"$py" - "$work/build.json" <<'PY'
 import json, sys
 b = json.load(open(sys.argv[1])); assert b["samples"] > 0, b; print("smoke: dataset", b["samples"], "samples in", round(b["build_seconds"], 2), "s")
 PY
-python3 -m training.train --data "$work/data.npz" --out "$work/run" --config training/config_smoke.json > "$work/train.log"
+"$py" -m training.train --data "$work/data.npz" --out "$work/run" --config training/config_smoke.json > "$work/train.log"
 tail -1 "$work/train.log"
-python3 -m training.export --checkpoint "$work/run/model.pt" --out "$work/bundle" --name smoke > "$work/export.json"
-python3 -m training.check_bundle "$work/bundle" --checkpoint "$work/run/model.pt"
+"$py" -m training.export --checkpoint "$work/run/model.pt" --out "$work/bundle" --name smoke > "$work/export.json"
+"$py" -m training.check_bundle "$work/bundle" --checkpoint "$work/run/model.pt"
 echo "smoke: OK"
