@@ -147,13 +147,13 @@ pub fn read_npy_f32(bytes: &[u8], name: &str) -> Result<(Vec<usize>, Vec<f32>)> 
     } else if descr.starts_with("'<f8'") {
         8
     } else {
-        return Err(perr(format!("unsupported dtype {}", &descr[..descr.len().min(8)])));
+        return Err(perr(format!("unsupported dtype {}", descr.chars().take(8).collect::<String>())));
     };
     if field("fortran_order").is_some_and(|v| v.starts_with("True")) {
         return Err(perr("Fortran-order arrays are not supported".into()));
     }
     let sh = field("shape").ok_or_else(|| perr("no shape".into()))?;
-    let close = sh.find(')').ok_or_else(|| perr("bad shape".into()))?;
+    let close = sh.find(')').filter(|_| sh.starts_with('(')).ok_or_else(|| perr("bad shape".into()))?;
     let shape: Vec<usize> = sh[1..close]
         .split(',')
         .map(str::trim)
