@@ -1,5 +1,5 @@
 //! Reliability: bounded soak. Many generate calls with the resident set size flat (a leak of
-//! one clip per call would show as megabytes). The long run is `scripts/soak.sh` (1000 calls,
+//! one clip per call would show as megabytes). The long run is `scripts/soak.sh` (more calls via
 //! `PHYSIINTER_SOAK_CALLS`, 20000 there); CI runs 1000 (about 10 s).
 
 mod reliability_common;
