@@ -481,6 +481,10 @@ void physiinter_generator_free(const struct physiinter_generator *generator);
 physiinter_status physiinter_clip_metrics(const struct physiinter_clip *clip,
                                           struct physiinter_metrics *out);
 
+// `sizeof(physiinter_metrics)` as this library defines it, so bindings that cannot include
+// the header (Python ctypes, other FFIs) can check their struct layout at load. Thread-safe.
+size_t physiinter_metrics_size(void);
+
 // Mean distance between corresponding body joints of clips `a` and `b` (same persons and
 // frames, else `PHYSIINTER_INVALID_ARGUMENT`), millimetres, into `*out_mm`. Thread-safe.
 physiinter_status physiinter_clip_tracking_error(const struct physiinter_clip *a,

@@ -151,6 +151,25 @@ public:
     std::vector<float> rotations() const {
         return floats(physiinter_clip_rotations, "physiinter_clip_rotations");
     }
+    /// Physical metrics (DESIGN §5). Throws if the library filled a different size than this
+    /// header's struct (a header/library mismatch).
+    physiinter_metrics metrics() const {
+        physiinter_metrics m{};
+        m.struct_size = static_cast<uint32_t>(sizeof m);
+        detail::check(physiinter_clip_metrics(get(), &m), "physiinter_clip_metrics");
+        if (m.struct_size != sizeof m)
+            throw Error(PHYSIINTER_INVALID_STRUCT_SIZE,
+                        "physiinter_metrics: library filled " + std::to_string(m.struct_size) +
+                            " bytes, header has " + std::to_string(sizeof m));
+        return m;
+    }
+    /// Mean body-joint distance to `other` (same persons and frames), millimetres.
+    float tracking_error_mm(const Clip &other) const {
+        float v = 0;
+        detail::check(physiinter_clip_tracking_error(get(), other.get(), &v),
+                      "physiinter_clip_tracking_error");
+        return v;
+    }
     /// Write `{prefix}_0.bvh`, ...; returns the number of files.
     size_t save_bvh(const std::string &prefix) const {
         size_t n = 0;

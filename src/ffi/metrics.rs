@@ -111,6 +111,13 @@ pub unsafe extern "C" fn physiinter_clip_metrics(
     })
 }
 
+/// `sizeof(physiinter_metrics)` as this library defines it, so bindings that cannot include
+/// the header (Python ctypes, other FFIs) can check their struct layout at load. Thread-safe.
+#[no_mangle]
+pub extern "C" fn physiinter_metrics_size() -> usize {
+    std::mem::size_of::<physiinter_metrics>()
+}
+
 /// Mean distance between corresponding body joints of clips `a` and `b` (same persons and
 /// frames, else `PHYSIINTER_INVALID_ARGUMENT`), millimetres, into `*out_mm`. Thread-safe.
 #[no_mangle]

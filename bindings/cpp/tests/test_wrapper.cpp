@@ -39,6 +39,10 @@ int main(int argc, char **argv) {
     std::vector<float> pos = clip.positions(), rot = clip.rotations();
     CHECK(pos.size() == size_t(persons) * frames * PHYSIINTER_NUM_JOINTS * 3);
     CHECK(rot.size() == size_t(persons) * frames * PHYSIINTER_NUM_JOINTS * 4);
+    const physiinter_metrics m = clip.metrics();
+    CHECK(m.persons == 2 && m.frames == frames && m.has_interpenetration == 1);
+    CHECK(std::isfinite(m.penetration_mm) && m.mpjpe_pos_rot_mm < 1.0f);
+    CHECK(clip.tracking_error_mm(clip) == 0.0f);
     physiinter::Clip moved = std::move(clip);
     CHECK(!clip && moved && moved.frames() == frames);
     moved = physiinter::Clip::load_bvh({cmu + "/131_01.bvh"});  // move-assign frees the old one

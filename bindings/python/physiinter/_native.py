@@ -103,6 +103,25 @@ class physiinter_progress(Structure):
     ]
 
 
+class physiinter_metrics(Structure):
+    _fields_ = [
+        ("struct_size", c_uint32),
+        ("persons", c_uint32),
+        ("frames", c_uint32),
+        ("fps", c_float),
+        ("penetration_mm", c_float),
+        ("float_mm", c_float),
+        ("foot_contact_mm", c_float),
+        ("skate_cm_s", c_float),
+        ("pfc", c_float),
+        ("interpenetration_cm3", c_float),
+        ("mpjpe_pos_rot_mm", c_float),
+        ("jerk_m_s3", c_float),
+        ("has_interpenetration", c_uint8),
+        ("reserved", c_uint8 * 3),
+    ]
+
+
 #: The progress callback type of physiinter_generate.
 progress_fn = CFUNCTYPE(c_uint8, POINTER(physiinter_progress), c_void_p)
 
@@ -176,7 +195,19 @@ PROTOTYPES = {
         [_P(physiinter_generator), _P(c_char), c_size_t, _szp],
     ),
     "physiinter_generator_free": (None, [_P(physiinter_generator)]),
+    # metrics
+    "physiinter_clip_metrics": (status_t, [_P(physiinter_clip), _P(physiinter_metrics)]),
+    "physiinter_metrics_size": (c_size_t, []),
+    "physiinter_clip_tracking_error": (
+        status_t,
+        [_P(physiinter_clip), _P(physiinter_clip), _P(c_float)],
+    ),
 }
+
+#: Output structs the caller sizes (no *_default): checked at load through
+#: `physiinter_<struct>_size()` when the library exports it, and on every call through the
+#: `struct_size` the library writes back (the bytes it filled).
+OUTPUT_STRUCTS = [physiinter_metrics]
 
 #: Options structs checked at load: (ctypes struct, name of its *_default function).
 #: The library's size is read from a `physiinter_<struct>_size()` export if it has one, else
@@ -191,11 +222,13 @@ STRUCTS = [
 def library_struct_size(lib: ctypes.CDLL, cls: type, default_fn: str) -> int:
     """The size the loaded library has for struct `cls` (see STRUCTS)."""
     short = cls.__name__[len("physiinter_"):]
-    size_fn = getattr(lib, f"physiinter_{short}_size", None) if _has(lib, f"physiinter_{short}_size") else None
-    if size_fn is not None:
+    if _has(lib, f"physiinter_{short}_size"):
+        size_fn = getattr(lib, f"physiinter_{short}_size")
         size_fn.restype = c_size_t
         size_fn.argtypes = []
         return int(size_fn())
+    if default_fn is None:
+        raise StructSizeError(f"the library exports no physiinter_{short}_size()")
     # Write the defaults into an oversized buffer: the library stores sizeof(T) first.
     buf = (c_uint8 * 4096)()
     fn = getattr(lib, default_fn)
@@ -296,12 +329,16 @@ class Native:
         for cls, default_fn in STRUCTS:
             if default_fn not in self.missing:
                 check_struct_size(self.lib, cls, default_fn)
+        for cls in OUTPUT_STRUCTS:
+            size_fn = f"physiinter_{cls.__name__[len('physiinter_'):]}_size"
+            if _has(self.lib, size_fn):
+                check_struct_size(self.lib, cls, None)
         self.version = self.lib.physiinter_version().decode()
         # physiinter_progress is written by the library: its size is checked on each callback.
 
     def has(self, name: str) -> bool:
         """Whether the loaded library exports `physiinter_<name>`."""
-        return hasattr(self, name)
+        return name in self.__dict__
 
     def __getattr__(self, name):
         # Only reached for names not bound in __init__.

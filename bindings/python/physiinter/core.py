@@ -82,6 +82,21 @@ def _text_bytes(s, what: str) -> bytes:
     return s.encode("utf-8")
 
 
+def fill_output_struct(fn, handle, cls):
+    """Call `fn(handle, &out)` for a caller-sized output struct `cls` (struct_size first) and
+    check that the library filled exactly sizeof(cls) bytes: fewer means the library's struct
+    is smaller than the bindings' one (StructSizeError, loudly, instead of reading stale
+    fields)."""
+    m = cls()
+    m.struct_size = ctypes.sizeof(cls)
+    check(fn(handle, ctypes.cast(ctypes.pointer(m), fn.argtypes[1])), cls.__name__)
+    if m.struct_size != ctypes.sizeof(cls):
+        raise StructSizeError(
+            f"struct {cls.__name__}: the library filled {m.struct_size} bytes, these bindings "
+            f"have {ctypes.sizeof(cls)} -- bindings and library do not match")
+    return m
+
+
 # ---------------------------------------------------------------- clip
 
 
@@ -180,6 +195,27 @@ class Clip:
         n = c_size_t(0)
         check(self._n.clip_save_bvh(self.ptr, _path_bytes(out_prefix, "out_prefix"), byref(n)), "save_bvh")
         return [Path(f"{os.fsdecode(out_prefix)}_{i}.bvh") for i in range(n.value)]
+
+    def metrics(self) -> dict:
+        """The clip's physical metrics (DESIGN §5): penetration_mm, float_mm, foot_contact_mm,
+        skate_cm_s, pfc, interpenetration_cm3 (None for one person), mpjpe_pos_rot_mm,
+        jerk_m_s3, persons, frames, fps."""
+        m = fill_output_struct(self._n.clip_metrics, self.ptr, N.physiinter_metrics)
+        out = {name: getattr(m, name) for name, _ in m._fields_
+               if name not in ("struct_size", "reserved", "has_interpenetration")}
+        for k in ("persons", "frames"):
+            out[k] = int(out[k])
+        if not m.has_interpenetration:
+            out["interpenetration_cm3"] = None
+        return out
+
+    def tracking_error_mm(self, other: "Clip") -> float:
+        """Mean distance between corresponding body joints of this clip and `other`, mm."""
+        if not isinstance(other, Clip):
+            raise TypeError(f"other must be a Clip, not {type(other).__name__}")
+        v = c_float(0)
+        check(self._n.clip_tracking_error(self.ptr, other.ptr, byref(v)), "tracking_error")
+        return float(v.value)
 
     def close(self) -> None:
         """Release the clip (idempotent)."""
