@@ -19,11 +19,14 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
 
 if [[ "${1:-}" == "--ci" ]]; then
-    PHYSIINTER_FUZZ_SECONDS="${FUZZ_SECONDS:-20}" cargo test --quiet --test reliability_fuzz -- --nocapture 2>&1 \
-        | grep -E "^fuzz |test result|panicked|saved|FAILED" || true
-    # grep hides the log; the test's own status decides.
-    PHYSIINTER_FUZZ_SECONDS=0 cargo test --quiet --test reliability_fuzz >/dev/null
-    exit 0
+    log="$(mktemp)"
+    rc=0
+    PHYSIINTER_FUZZ_SECONDS="${FUZZ_SECONDS:-20}" cargo test --quiet --test reliability_fuzz -- --nocapture \
+        >"$log" 2>&1 || rc=$?
+    grep -E "^fuzz |test result|panicked|saved|FAILED" "$log" || true
+    [[ $rc -eq 0 ]] || tail -60 "$log"
+    rm -f "$log"
+    exit $rc
 fi
 
 secs="${1:-300}"
