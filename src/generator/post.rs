@@ -9,6 +9,16 @@ use crate::skeleton::{Skeleton, NUM_BODY_JOINTS};
 
 /// How the final clip is built from the raw 264-d prediction, whose position and rotation parts
 /// need not agree.
+///
+/// Measured (`physiinter bench generate --model models/default --compare 4 --json`, the trained
+/// default bundle, 4 prompts, 10 s two-person clips, physics on; raw pos-vs-rot MPJPE of the
+/// model output 55 mm): from positions / from rotations — distance of the clip's joints from the
+/// predicted positions 40 / 55 mm, foot contact before physics 37 / 42 mm, and after physics
+/// float 14.7 / 21.6 mm, skate 0.06 / 0.25 cm/s, penetration 0.14 / 0.20 mm, tracking error
+/// 106 / 105 mm, success 100 % both; rotations give slightly lower jerk (2187 vs 2324 m/s³) and
+/// pre-physics skate (18 vs 32 cm/s). Positions are the default: closer to what the model
+/// predicted and better after the physical mapping. Either way the returned clip is consistent
+/// (positions = FK of rotations, ~1e-4 mm).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Reconstruction {

@@ -210,8 +210,8 @@ pub struct BenchArgs {
     /// Skip the physical mapping in the timed generations.
     #[arg(long)]
     pub no_physics: bool,
-    /// Clips generated (physics off) to compare building the clip from the predicted positions
-    /// with building it from the predicted rotations; 0 skips the comparison.
+    /// Clips generated to compare building the clip from the predicted positions with building
+    /// it from the predicted rotations (before and after physics); 0 skips the comparison.
     #[arg(long, default_value_t = 4)]
     pub compare: usize,
     /// Print one JSON object.
@@ -301,44 +301,54 @@ pub fn bench(a: BenchArgs) -> Result<()> {
     let mut cmp = serde_json::Map::new();
     if a.compare > 0 {
         for how in [Reconstruction::Positions, Reconstruction::Rotations] {
-            let mut acc = [0.0f64; 7];
+            let keys = [
+                "shift_from_predicted_positions_mm",
+                "raw_pos_rot_mpjpe_mm",
+                "skate_cm_s",
+                "foot_contact_mm",
+                "jerk",
+                "after_penetration_mm",
+                "after_float_mm",
+                "after_skate_cm_s",
+                "after_mpjpe_pos_rot_mm",
+                "tracking_error_mm",
+                "success_rate",
+            ];
+            let mut acc = vec![0.0f64; keys.len()];
             for k in 0..a.compare {
                 let r = Request {
                     text: prompts[k % prompts.len()].to_string(),
                     seed: 1000 + k as u64,
-                    physics: false,
                     reconstruction: how,
                     ..req.clone()
                 };
-                let (c, rep) = gen.generate(&r, |_| true)?;
-                let mm = physiinter::metrics::compute(&c)?;
-                for (s, v) in acc.iter_mut().zip([
-                    rep.reconstruction_shift_mm as f64,
-                    rep.raw_pos_rot_mpjpe_mm as f64,
-                    mm.skate_cm_s as f64,
-                    mm.foot_contact_mm as f64,
-                    mm.jerk as f64,
-                    mm.penetration_mm as f64,
-                    mm.float_mm as f64,
-                ]) {
-                    *s += v / a.compare as f64;
+                let (_, rep) = gen.generate(&r, |_| true)?;
+                let (b, af) = (&rep.before, &rep.after);
+                let (te, sr) = rep.mapping.as_ref().map_or((0.0, 1.0), |m| (m.tracking_error_mm, m.success_rate));
+                let vals = [
+                    rep.reconstruction_shift_mm,
+                    rep.raw_pos_rot_mpjpe_mm,
+                    b.skate_cm_s,
+                    b.foot_contact_mm,
+                    b.jerk,
+                    af.penetration_mm,
+                    af.float_mm,
+                    af.skate_cm_s,
+                    af.mpjpe_pos_rot_mm,
+                    te,
+                    sr,
+                ];
+                for (s, v) in acc.iter_mut().zip(vals) {
+                    *s += v as f64 / a.compare as f64;
                 }
             }
             let key = if how == Reconstruction::Positions { "from_positions" } else { "from_rotations" };
-            cmp.insert(
-                key.into(),
-                serde_json::json!({
-                    "shift_from_predicted_positions_mm": acc[0],
-                    "raw_pos_rot_mpjpe_mm": acc[1],
-                    "skate_cm_s": acc[2],
-                    "foot_contact_mm": acc[3],
-                    "jerk": acc[4],
-                    "penetration_mm": acc[5],
-                    "float_mm": acc[6],
-                }),
-            );
+            let obj: serde_json::Map<String, serde_json::Value> =
+                keys.iter().zip(&acc).map(|(k, v)| (k.to_string(), (*v).into())).collect();
+            cmp.insert(key.into(), obj.into());
         }
         cmp.insert("clips".into(), a.compare.into());
+        cmp.insert("physics".into(), req.physics.into());
     }
 
     // One denoising step of the InterGen-sized denoiser through the same runtime.
@@ -439,8 +449,18 @@ pub fn bench(a: BenchArgs) -> Result<()> {
             println!("  peak RSS (VmHWM)   {p:8.1} MiB");
         }
         if let (Some(p), Some(r)) = (cmp.get("from_positions"), cmp.get("from_rotations")) {
-            println!("  clip source (mean of {} clips, no physics): from positions | from rotations", a.compare);
-            for k in ["shift_from_predicted_positions_mm", "skate_cm_s", "foot_contact_mm", "jerk"] {
+            println!("  clip source (mean of {} clips): from positions | from rotations", a.compare);
+            for k in [
+                "shift_from_predicted_positions_mm",
+                "skate_cm_s",
+                "foot_contact_mm",
+                "jerk",
+                "after_penetration_mm",
+                "after_float_mm",
+                "after_skate_cm_s",
+                "tracking_error_mm",
+                "success_rate",
+            ] {
                 println!(
                     "    {k:<34} {:10.2} | {:10.2}",
                     p[k].as_f64().unwrap_or(f64::NAN),
