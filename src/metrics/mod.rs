@@ -6,10 +6,11 @@
 //! of each person-frame ([`crate::Clip::fk_positions`], standard skeleton), ground at y = 0.
 //! Per-person values are averaged over frames, then over persons.
 //!
-//! PFC follows EDGE's published evaluation code (`calc_physical_score`): the normalized root
-//! acceleration times the *product* of the left and right feet's speeds (each foot the slower of
-//! its ankle and toe joints). DESIGN.md §5's wording ("times the smaller of the left and right
-//! foot speeds") differs; the code is what published PFC numbers mean, so it is used here.
+//! PFC is DESIGN.md §5's definition: the normalized root acceleration times the *smaller* of
+//! the left and right feet's horizontal speeds (each foot the slower of its ankle and toe
+//! joints), in EDGE's speed unit (metres per 1/30 s). EDGE's published code
+//! (`calc_physical_score`) multiplies the two feet's speeds instead, so its numbers are not
+//! directly comparable with ours.
 
 pub mod body;
 pub mod contact;
@@ -48,7 +49,7 @@ pub struct ClipMetrics {
     /// Mean horizontal speed of the spheres below the ground in two consecutive frames, cm/s;
     /// averaged over the frame transitions (frames 1..n), a transition with none counting 0.
     pub skate_cm_s: f32,
-    /// EDGE's physical foot contact score (×10⁴; see [`FrameSeries::pfc_term`]); 0 for clips
+    /// Physical foot contact score after EDGE (×10⁴; see [`FrameSeries::pfc_term`]); 0 for clips
     /// shorter than 3 frames or with no root acceleration.
     pub pfc: f32,
     /// Mean total lens volume of sphere pairs across persons per frame, cm³, summed over

@@ -140,7 +140,7 @@ pub struct FrameSeries {
     /// Mean horizontal speed of the spheres below the ground in this frame and the previous one,
     /// per person-frame, cm/s (0 where there are none; frame 0 is undefined).
     pub skate_cm_s: Vec<f32>,
-    /// EDGE's per-frame PFC term per person-frame, before the ×10⁴ (frames 0 and 1 undefined).
+    /// Per-frame PFC term per person-frame, before the ×10⁴ (frames 0 and 1 undefined).
     pub pfc_term: Vec<f32>,
     /// Mean joint jerk magnitude per person-frame, m/s³ (third difference ending at this frame;
     /// frames 0..3 undefined).
@@ -292,13 +292,14 @@ pub(crate) fn series_of_bodies(clip: &Clip, b: &Bodies, opts: &MetricsOptions) -
     }
 }
 
-/// EDGE's physical foot contact terms (Tseng et al., CVPR 2023, `calc_physical_score`) for one
-/// person, written to `out[t]` for t ≥ 2:
+/// Physical foot contact terms (PFC, after EDGE, Tseng et al., CVPR 2023) for one person, as
+/// DESIGN.md §5 defines them, written to `out[t]` for t ≥ 2:
 /// root acceleration from frames t−2, t−1, t (Y component clamped to ≥ 0, i.e. falling is not
-/// penalized), its magnitude normalized by the clip maximum, times the product of the left and
-/// right feet's horizontal speeds, each foot's speed being the smaller of its ankle and toe
-/// joint speeds between frames t−1 and t. Speeds are in metres per 1/30 s (EDGE's unit at its
-/// 30 fps) computed with the clip's own fps, so a clip and its resampling score alike.
+/// penalized, as in EDGE), its magnitude normalized by the clip maximum, times the **smaller** of
+/// the left and right feet's horizontal speeds, each foot's speed being the smaller of its ankle
+/// and toe joint speeds between frames t−1 and t (EDGE's code multiplies the two feet instead).
+/// Speeds are in metres per 1/30 s (EDGE's unit at its 30 fps) computed with the clip's own
+/// fps, so a clip and its resampling score alike.
 fn pfc_terms(b: &Bodies, p: usize, fps: f32, out: &mut [f32]) {
     let nf = b.frames();
     if nf < 3 {
@@ -328,6 +329,6 @@ fn pfc_terms(b: &Bodies, p: usize, fps: f32, out: &mut [f32]) {
         };
         let left = h(joint::LEFT_ANKLE).min(h(joint::LEFT_FOOT));
         let right = h(joint::RIGHT_ANKLE).min(h(joint::RIGHT_FOOT));
-        *o = *o / max_a * left * right;
+        *o = *o / max_a * left.min(right);
     }
 }
