@@ -132,7 +132,8 @@ pub unsafe extern "C" fn physiinter_clip_save_bvh(
     out_n_files: *mut usize,
 ) -> physiinter_status {
     guard("physiinter_clip_save_bvh", || {
-        let clip = unsafe { physiinter_clip::arc_ref(clip, "clip") }?;
+        // Hold a reference for the call: a host thread freeing the clip meanwhile cannot free it.
+        let clip: std::sync::Arc<_> = unsafe { physiinter_clip::arc_clone(clip, "clip") }?;
         let prefix = unsafe { path_in(out_prefix, "out_prefix") }?;
         let n = unsafe { Out::optional(out_n_files, "out_n_files") }?;
         let files = save_bvh_clip(clip, prefix)?;
@@ -200,7 +201,8 @@ pub unsafe extern "C" fn physiinter_clip_positions(
     out_written: *mut usize,
 ) -> physiinter_status {
     guard("physiinter_clip_positions", || {
-        let clip = unsafe { physiinter_clip::arc_ref(clip, "clip") }?;
+        // Hold a reference for the call: a host thread freeing the clip meanwhile cannot free it.
+        let clip: std::sync::Arc<_> = unsafe { physiinter_clip::arc_clone(clip, "clip") }?;
         let needed = clip.persons() * clip.frames() * NUM_JOINTS * 3;
         let sk = Skeleton::standard();
         unsafe {
@@ -230,7 +232,8 @@ pub unsafe extern "C" fn physiinter_clip_rotations(
     out_written: *mut usize,
 ) -> physiinter_status {
     guard("physiinter_clip_rotations", || {
-        let clip = unsafe { physiinter_clip::arc_ref(clip, "clip") }?;
+        // Hold a reference for the call: a host thread freeing the clip meanwhile cannot free it.
+        let clip: std::sync::Arc<_> = unsafe { physiinter_clip::arc_clone(clip, "clip") }?;
         let needed = clip.persons() * clip.frames() * NUM_JOINTS * 4;
         unsafe {
             copy_out_with(needed, buf, len, out_written, "buf", |dst| {
