@@ -126,7 +126,13 @@ def main(argv=None) -> None:
             continue
         lines.append(f"| {label} | " + " | ".join(f"{mean[k]:.1f}" for k in METRICS) + f" | {info['seconds']:.0f} |")
     lines += ["", f"Data: `{Path(a.raw_data).name}`" + (f", mapped `{Path(a.phys_data).name}`" if a.phys_data else "")
-              + ". Machine: 2 shared CPU cores, 1 training thread per run.", ""]
+              + ". Machine: 2 shared CPU cores, 1 training thread per run.", "",
+              "Reading it: these are 600-step CPU runs evaluated on 16 clips each, so differences of a few mm are"
+              " noise. What stands out: the MC loss cuts the gap between the position and rotation blocks"
+              " (pos-vs-rot) several-fold; physically mapped data lowers interpenetration and float of the"
+              " generated pairs; the MI loss drives interpenetration to zero here but, this early in"
+              " training, pushes feet into the ground (penetration, skate). `--only none` re-evaluates the"
+              " existing runs without training.", ""]
     Path(a.doc).write_text("\n".join(lines))
     print(f"ablation: wrote {a.doc}")
 
