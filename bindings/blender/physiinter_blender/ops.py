@@ -145,6 +145,9 @@ def map_armatures(context, objs):
     the result: a new action on standard-skeleton armatures, a new standard armature for
     others. Returns (objects written, report dict)."""
     pi = native.physiinter()
+    if not hasattr(pi, "map_clip"):
+        raise RuntimeError("physical mapping is not available: this physiinter build has no "
+                           "tracker C ABI (physiinter_map_clip) yet")
     d = armature.temp_dir()
     try:
         paths = armature.bvh_paths_for(objs, d)

@@ -48,4 +48,22 @@ handoff_err = float(np.abs(a[:, :n] - b[:, :n]).max())
 print(f"hand-off Blender -> library vs direct import: max error {handoff_err * 1000:.2f} mm over {n} frames")
 assert handoff_err < 0.01, handoff_err
 
+# 3. "Make physical" on the imported armature
+bpy.ops.object.select_all(action="DESELECT")
+cmu_obj.select_set(True)
+bpy.context.view_layer.objects.active = cmu_obj
+if not hasattr(pi, "map_clip"):
+    # The tracker's C ABI has not landed in this library build: the operator must say so
+    # through self.report (bpy.ops raises RuntimeError with the report), not crash or fake it.
+    n_actions = len(bpy.data.actions)
+    try:
+        bpy.ops.physiinter.make_physical()
+        raise AssertionError("make_physical must fail without the tracker ABI")
+    except RuntimeError as e:
+        assert "physical mapping is not available" in str(e), e
+    assert len(bpy.data.actions) == n_actions
+    print("made physical: NOT AVAILABLE (no tracker C ABI in this build) -- error reported cleanly")
+else:
+    raise AssertionError("the tracker ABI exists now: extend this test to check the mapped armature")
+
 common.done([])
