@@ -136,7 +136,7 @@ pub unsafe extern "C" fn physiinter_clip_save_bvh(
         let clip: std::sync::Arc<_> = unsafe { physiinter_clip::arc_clone(clip, "clip") }?;
         let prefix = unsafe { path_in(out_prefix, "out_prefix") }?;
         let n = unsafe { Out::optional(out_n_files, "out_n_files") }?;
-        let files = save_bvh_clip(clip, prefix)?;
+        let files = save_bvh_clip(&clip, prefix)?;
         if let Some(n) = n {
             n.write(files.len());
         }
