@@ -39,7 +39,7 @@ impl Bufs {
     }
 }
 
-fn setup(n: usize) -> (BodyModel, TrackerConfig) {
+fn setup(_n: usize) -> (BodyModel, TrackerConfig) {
     let cfg = TrackerConfig::default();
     (BodyModel::standard(&cfg).unwrap(), cfg)
 }
@@ -54,10 +54,6 @@ fn rest_pose_stands_still_on_the_ground() {
     b.set(0, Vec3::new(0.0, h, 0.0), &q);
     for tick in 0..300 {
         b.step(&mut w, 1.0 / 60.0).unwrap();
-        if tick % 30 == 0 {
-            let s = w.status(0).unwrap();
-            eprintln!("tick {tick}: err {:.1} mm pelvis {:?} foot {:?} up {:.2}", s.mean_error_m * 1e3, b.joint(0, 0), b.joint(0, joint::LEFT_FOOT), s.assist_up_fraction);
-        }
     }
     let s = w.status(0).unwrap();
     assert!(s.mean_error_m < 0.03, "standing error {} m", s.mean_error_m);
@@ -66,48 +62,194 @@ fn rest_pose_stands_still_on_the_ground() {
     assert!((foot.y - 0.02).abs() < 0.02, "foot at {foot}");
 }
 
-#[test]
-fn probe_motor_sign() {
-    let (model, mut cfg) = setup(1);
-    cfg.gravity = 0.0;
-    cfg.root_kp = 0.0;
-    cfg.root_kd = 0.0;
-    cfg.root_rot_kp = 0.0;
-    cfg.root_rot_kd = 0.0;
-    let mut w = World::new(&model, &cfg, 1).unwrap();
-    let mut b = Bufs::new(1);
+
+fn bent_pose(t: f32) -> [Quat; NUM_JOINTS] {
     let mut q = [Quat::IDENTITY; NUM_JOINTS];
-    q[joint::LEFT_KNEE] = Quat::from_rotation_x(1.0);
-    b.set(0, Vec3::new(0.0, 1.5, 0.0), &q);
-    for tick in 0..60 {
-        b.step(&mut w, 1.0 / 60.0).unwrap();
-        if tick % 10 == 0 {
-            let k = Quat::from_slice(&b.out_local[4 * joint::LEFT_KNEE..4 * joint::LEFT_KNEE + 4]);
-            let (ax, an) = k.to_axis_angle();
-            eprintln!("tick {tick}: knee axis {ax:?} angle {an:.3} err {:.1} mm", w.status(0).unwrap().mean_error_m * 1e3);
-        }
-    }
+    q[joint::LEFT_SHOULDER] = Quat::from_rotation_z(-1.0 + 0.4 * t.sin());
+    q[joint::RIGHT_SHOULDER] = Quat::from_rotation_z(1.0 - 0.4 * t.cos());
+    q[joint::LEFT_ELBOW] = Quat::from_rotation_y(-0.5);
+    q
 }
 
 #[test]
-fn probe_standing_detail() {
-    let (model, mut cfg) = setup(1);
-    if let Ok(v) = std::env::var("PI_G") { cfg.gravity = v.parse().unwrap(); }
-    if std::env::var("PI_NOASSIST").is_ok() { cfg.root_kp = 0.0; cfg.root_kd = 0.0; cfg.root_rot_kp = 0.0; cfg.root_rot_kd = 0.0; cfg.root_max_up = 0.0; }
+fn tracks_moving_arms_and_is_deterministic() {
+    let (model, cfg) = setup(2);
+    let run = || {
+        let mut w = World::new(&model, &cfg, 2).unwrap();
+        let mut b = Bufs::new(2);
+        let h = model.skeleton().rest_root_height;
+        let mut errs = 0.0;
+        for tick in 0..240 {
+            let q = bent_pose(tick as f32 / 30.0);
+            b.set(0, Vec3::new(0.0, h, 0.0), &q);
+            b.set(1, Vec3::new(1.5, h, 0.0), &q);
+            b.step(&mut w, 1.0 / 60.0).unwrap();
+            if tick >= 60 {
+                errs += w.status(0).unwrap().mean_error_m;
+            }
+        }
+        (errs / 180.0, b.pos.clone(), b.out_local.clone())
+    };
+    let (e1, p1, l1) = run();
+    let (_, p2, l2) = run();
+    assert!(e1 < 0.04, "mean tracking error {e1} m");
+    assert_eq!(p1, p2, "equal inputs must give equal outputs");
+    assert_eq!(l1, l2);
+}
+
+#[test]
+fn bad_input_is_rejected_and_leaves_the_world_unchanged() {
+    let (model, cfg) = setup(1);
     let mut w = World::new(&model, &cfg, 1).unwrap();
     let mut b = Bufs::new(1);
     let h = model.skeleton().rest_root_height;
-    let q = [Quat::IDENTITY; NUM_JOINTS];
-    b.set(0, Vec3::new(0.0, h, 0.0), &q);
-    for tick in 0..120 {
+    b.set(0, Vec3::new(0.0, h, 0.0), &bent_pose(0.0));
+    for _ in 0..10 {
         b.step(&mut w, 1.0 / 60.0).unwrap();
-        if tick % 20 == 0 {
-            let mut s = String::new();
-            for j in 0..NUM_JOINTS {
-                let k = Quat::from_slice(&b.out_local[4 * j..4 * j + 4]);
-                s += &format!("{}:{:.2} ", j, k.to_axis_angle().1);
-            }
-            eprintln!("tick {tick}: err {:.1} {s}", w.status(0).unwrap().mean_error_m * 1e3);
+    }
+    let mut before = vec![0.0; w.state_len()];
+    w.get_state(&mut before).unwrap();
+    let out_before = b.pos.clone();
+    let good_root = b.root.clone();
+    let good_local = b.local.clone();
+    let mut cases: Vec<(&str, Box<dyn Fn(&mut Bufs)>, f32)> = vec![
+        ("nan root", Box::new(|b: &mut Bufs| b.root[1] = f32::NAN), 1.0 / 60.0),
+        ("inf rotation", Box::new(|b: &mut Bufs| b.local[5] = f32::INFINITY), 1.0 / 60.0),
+        ("zero quaternion", Box::new(|b: &mut Bufs| b.local[8..12].fill(0.0)), 1.0 / 60.0),
+        ("far root", Box::new(|b: &mut Bufs| b.root[0] = 1e9), 1.0 / 60.0),
+        ("zero dt", Box::new(|_b: &mut Bufs| {}), 0.0),
+        ("negative dt", Box::new(|_b: &mut Bufs| {}), -0.01),
+        ("nan dt", Box::new(|_b: &mut Bufs| {}), f32::NAN),
+        ("huge dt", Box::new(|_b: &mut Bufs| {}), 100.0),
+    ];
+    for (name, f, dt) in cases.drain(..) {
+        b.root.copy_from_slice(&good_root);
+        b.local.copy_from_slice(&good_local);
+        f(&mut b);
+        let e = b.step(&mut w, dt);
+        assert!(e.is_err(), "{name} accepted");
+        let mut now = vec![0.0; w.state_len()];
+        w.get_state(&mut now).unwrap();
+        assert_eq!(now, before, "{name} changed the world");
+        assert_eq!(b.pos, out_before, "{name} wrote the output");
+    }
+    // Wrong buffer lengths.
+    let short = vec![0.0f32; 5];
+    let t = Targets::Rotations { root: &short, local: &good_local };
+    let mut out = PoseOut { positions: &mut b.pos, local: &mut b.out_local, root_velocity: &mut b.vel };
+    assert!(w.step(&t, 1.0 / 60.0, &mut out).is_err());
+    let t = Targets::Positions { joints: &short };
+    assert!(w.step(&t, 1.0 / 60.0, &mut out).is_err());
+    let t = Targets::Rotations { root: &good_root, local: &good_local };
+    let mut small = vec![0.0f32; 3];
+    let mut out2 = PoseOut { positions: &mut small, local: &mut b.out_local, root_velocity: &mut b.vel };
+    assert!(w.step(&t, 1.0 / 60.0, &mut out2).is_err());
+    // Agent out of range, bad state.
+    assert!(w.reset(1, &AgentPose::standing(&model)).is_err());
+    assert!(w.status(3).is_err());
+    assert!(w.set_state(&short).is_err());
+    let mut bad = before.clone();
+    bad[2] = f32::NAN;
+    assert!(w.set_state(&bad).is_err());
+    let mut now = vec![0.0; w.state_len()];
+    w.get_state(&mut now).unwrap();
+    assert_eq!(now, before, "rejected calls changed the world");
+    assert!(World::new(&model, &cfg, 0).is_err());
+    assert!(World::new(&model, &cfg, 17).is_err());
+    let mut bad_cfg = cfg.clone();
+    bad_cfg.root_max_up = 1.5;
+    assert!(World::new(&model, &bad_cfg, 1).is_err(), "an assist able to hold the body up must be refused");
+}
+
+#[test]
+fn teleport_target_recovers_without_exploding() {
+    let (model, cfg) = setup(1);
+    let mut w = World::new(&model, &cfg, 1).unwrap();
+    let mut b = Bufs::new(1);
+    let h = model.skeleton().rest_root_height;
+    let q = bent_pose(0.0);
+    b.set(0, Vec3::new(0.0, h, 0.0), &q);
+    for _ in 0..60 {
+        b.step(&mut w, 1.0 / 60.0).unwrap();
+    }
+    b.set(0, Vec3::new(10.0, h, 0.0), &q);
+    for _ in 0..60 {
+        b.step(&mut w, 1.0 / 60.0).unwrap();
+    }
+    let s = w.status(0).unwrap();
+    assert!(s.failures >= 1, "a 10 m jump must be detected as a failure");
+    assert!(s.mean_error_m < 0.05, "recovered error {}", s.mean_error_m);
+    assert!(b.pos.iter().all(|v| v.is_finite()));
+    let pelvis = b.joint(0, 0);
+    assert!((pelvis.x - 10.0).abs() < 0.1 && pelvis.y > 0.5, "pelvis at {pelvis}");
+    assert!(b.vel.iter().all(|v| v.abs() < 5.0), "velocities exploded: {:?}", b.vel);
+}
+
+#[test]
+fn assist_cannot_hold_a_body_in_the_air() {
+    let (model, cfg) = setup(1);
+    let mut w = World::new(&model, &cfg, 1).unwrap();
+    let mut b = Bufs::new(1);
+    let h = model.skeleton().rest_root_height;
+    // Target floats 0.3 m above the ground: gravity must win.
+    b.set(0, Vec3::new(0.0, h + 0.3, 0.0), &[Quat::IDENTITY; NUM_JOINTS]);
+    for _ in 0..180 {
+        b.step(&mut w, 1.0 / 60.0).unwrap();
+    }
+    let foot = b.joint(0, joint::LEFT_FOOT).y.min(b.joint(0, joint::RIGHT_FOOT).y);
+    assert!(foot < 0.04, "feet held {foot} m up");
+    let s = w.status(0).unwrap();
+    assert!(s.assist_up_fraction < 1.0);
+}
+
+#[test]
+fn position_targets_track_like_rotation_targets() {
+    let (model, cfg) = setup(1);
+    let mut w = World::new(&model, &cfg, 1).unwrap();
+    let mut b = Bufs::new(1);
+    let h = model.skeleton().rest_root_height;
+    let mut joints = vec![0.0f32; POSITION_FLOATS];
+    let mut err = 0.0;
+    for tick in 0..180 {
+        let q = bent_pose(tick as f32 / 30.0);
+        let mut p = [Vec3::ZERO; NUM_JOINTS];
+        physiinter::motion::kinematics::forward(model.skeleton(), Vec3::new(0.0, h, 0.0), &q, &mut p, None);
+        for j in 0..NUM_JOINTS {
+            joints[3 * j..3 * j + 3].copy_from_slice(&p[j].to_array());
+        }
+        let t = Targets::Positions { joints: &joints };
+        let mut out = PoseOut { positions: &mut b.pos, local: &mut b.out_local, root_velocity: &mut b.vel };
+        w.step(&t, 1.0 / 60.0, &mut out).unwrap();
+        if tick >= 60 {
+            err += w.status(0).unwrap().mean_error_m;
         }
     }
+    assert!(err / 120.0 < 0.04, "position-target tracking error {} m", err / 120.0);
+}
+
+#[test]
+fn state_rollback_replays_the_same_motion() {
+    let (model, cfg) = setup(1);
+    let mut w = World::new(&model, &cfg, 1).unwrap();
+    let mut b = Bufs::new(1);
+    let h = model.skeleton().rest_root_height;
+    for tick in 0..30 {
+        b.set(0, Vec3::new(0.0, h, 0.0), &bent_pose(tick as f32 / 30.0));
+        b.step(&mut w, 1.0 / 60.0).unwrap();
+    }
+    let mut snap = vec![0.0; w.state_len()];
+    w.get_state(&mut snap).unwrap();
+    let mut play = |w: &mut World, b: &mut Bufs| {
+        for tick in 30..60 {
+            b.set(0, Vec3::new(0.0, h, 0.0), &bent_pose(tick as f32 / 30.0));
+            b.step(w, 1.0 / 60.0).unwrap();
+        }
+        b.pos.clone()
+    };
+    let first = play(&mut w, &mut b);
+    w.set_state(&snap).unwrap();
+    let second = play(&mut w, &mut b);
+    let max = first.iter().zip(&second).map(|(a, c)| (a - c).abs()).fold(0.0f32, f32::max);
+    // The solver's warm-start caches are not part of the state, so replay is close, not bitwise.
+    assert!(max < 0.02, "replay differs by {max} m");
 }

@@ -3,6 +3,8 @@
 
 use clap::{Parser, Subcommand};
 
+#[path = "physiinter/bench.rs"]
+mod bench;
 #[path = "physiinter/convert.rs"]
 mod convert;
 #[path = "physiinter/dataset.rs"]
@@ -11,6 +13,10 @@ mod dataset;
 mod generate;
 #[path = "physiinter/info.rs"]
 mod info;
+#[path = "physiinter/map.rs"]
+mod map;
+#[path = "physiinter/mapdoc.rs"]
+mod mapdoc;
 #[path = "physiinter/markers.rs"]
 mod markers;
 #[path = "physiinter/metrics.rs"]
@@ -31,6 +37,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // Each subcommand: `Name(module::Args)`, handled in `main` below. Keep the list sorted.
+    /// Speed measurements (`bench tracker`).
+    Bench(bench::Args),
+    /// Physical mapping of BVH files through the tracker (`map A.bvh [B.bvh] -o OUT_PREFIX`).
+    Map(map::Args),
     /// Retarget BVH files (the persons of one clip) to the standard skeleton and write BVH.
     Convert(convert::Args),
     /// Build a training set (`dataset build SRC... -o data.npz [--raw]`).
@@ -52,6 +62,8 @@ enum Command {
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result: physiinter::Result<()> = match cli.command {
+        Command::Bench(a) => bench::run(a),
+        Command::Map(a) => map::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Dataset(a) => dataset::run(a),
         Command::Generate(a) => generate::run(a),

@@ -212,3 +212,41 @@ pub fn map_clip(model: &BodyModel, cfg: &TrackerConfig, clip: &Clip) -> Result<(
 pub fn map_clips(model: &BodyModel, cfg: &TrackerConfig, clips: &[Clip]) -> Vec<Result<(Clip, MapReport)>> {
     clips.par_iter().map(|c| map_clip(model, cfg, c)).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Development probe: map every CMU pair and print the report (`-- --ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn probe_cmu_pairs() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/cmu/");
+        let pairs = [("20", "21", "02"), ("20", "21", "08"), ("20", "21", "11"), ("22", "23", "04"), ("22", "23", "08"), ("22", "23", "12"), ("22", "23", "16"), ("22", "23", "25")];
+        let mut cfg = TrackerConfig::default();
+        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, _ => panic!("{k}") } } }
+        let model = BodyModel::standard(&cfg).unwrap();
+        let only = std::env::var("PI_ONLY").ok();
+        for (a, b, t) in pairs {
+            if let Some(o) = &only { if o != t { continue; } }
+            let files = [format!("{dir}{a}_{t}.bvh"), format!("{dir}{b}_{t}.bvh")];
+            let clip = crate::io::load_bvh_clip(&files, &crate::io::ImportOptions::default()).unwrap();
+            let (o, r) = map_clip(&model, &cfg, &clip).unwrap();
+            let (mut er, mut el, mut ey) = (0.0f64, 0.0f64, 0.0f64);
+            for p in 0..2 { for f in 0..clip.frames() {
+                let d = o.root(p, f) - clip.root(p, f);
+                er += d.length() as f64; ey += d.y as f64;
+                for j in 0..22 { el += ((o.position(p, f, j) - o.root(p, f)) - (clip.position(p, f, j) - clip.root(p, f))).length() as f64 / 22.0; }
+            }}
+            let n = (2 * clip.frames()) as f64;
+            eprintln!("  root err {:.1} mm (dy {:.1}), local err {:.1} mm", er / n * 1e3, ey / n * 1e3, el / n * 1e3);
+            let (x, y) = (&r.before, &r.after);
+            eprintln!(
+                "{a}/{b}_{t}: pen {:.1}->{:.1} flt {:.1}->{:.1} fc {:.1}->{:.1} ff {:.1}->{:.1} skate {:.2}->{:.2} pfc {:.2}->{:.2} inter {:.1}->{:.1} jerk {:.1}->{:.1} track {:.1} succ {:.3} rt {:.0} hand {}/{:.2} assist {:.2}/{:.2}",
+                x.penetration_mm, y.penetration_mm, x.float_mm, y.float_mm, r.float_contact_mm[0], r.float_contact_mm[1], r.float_flight_mm[0], r.float_flight_mm[1],
+                x.skate_cm_s, y.skate_cm_s, x.pfc, y.pfc, x.interpenetration_cm3.unwrap_or(0.0), y.interpenetration_cm3.unwrap_or(0.0), x.jerk, y.jerk,
+                r.tracking_error_mm, r.success_rate, r.realtime_factor, r.hand_contact_frames, r.hand_contact_kept, r.assist.mean_force_fraction, r.assist.mean_up_fraction
+            );
+        }
+    }
+}

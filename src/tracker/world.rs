@@ -723,7 +723,7 @@ impl World {
         }
         self.time = state[0] as f64;
         let mut i = 1;
-        let sk = self.model.skeleton().clone();
+        let sk = self.model.skeleton();
         for ag in &mut self.agents {
             for &h in &ag.bodies {
                 let b = &mut self.bodies[h];

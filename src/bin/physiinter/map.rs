@@ -1,5 +1,6 @@
 //! `physiinter map`: physical mapping of BVH files (one per person) through the tracker, writing
-//! corrected BVH files and printing the report.
+//! corrected BVH files and printing the report; `physiinter map --doc FILE` regenerates
+//! `docs/physical-mapping.md` from the CMU pairs (clean and deliberately broken versions).
 
 use std::path::PathBuf;
 
@@ -12,11 +13,18 @@ use physiinter::{Error, Result};
 #[derive(ClapArgs)]
 pub struct Args {
     /// BVH files, one per person of one take (same world frame).
-    #[arg(required = true, num_args = 1..=16)]
+    #[arg(required_unless_present = "doc", num_args = 1..=16)]
     files: Vec<PathBuf>,
     /// Output prefix: writes `{prefix}_0.bvh`, `{prefix}_1.bvh`, …
-    #[arg(short = 'o', long = "out")]
-    out: PathBuf,
+    #[arg(short = 'o', long = "out", required_unless_present = "doc")]
+    out: Option<PathBuf>,
+    /// Instead of mapping FILES: map every CMU pair of `--data` (clean and broken versions) and
+    /// write the report document (Markdown) here, with filmstrips next to it.
+    #[arg(long)]
+    doc: Option<PathBuf>,
+    /// Folder of the CMU BVH files (for `--doc`).
+    #[arg(long, default_value = "../shared/data/cmu")]
+    data: PathBuf,
     /// Import rate (frames per second) the clip is resampled to before mapping.
     #[arg(long, default_value_t = 30.0)]
     fps: f32,
@@ -27,12 +35,16 @@ pub struct Args {
 
 /// Run `physiinter map`.
 pub fn run(a: Args) -> Result<()> {
+    if let Some(doc) = &a.doc {
+        return super::mapdoc::write_doc(doc, &a.data, a.fps);
+    }
+    let out_prefix = a.out.clone().ok_or_else(|| Error::invalid("-o OUT_PREFIX is required"))?;
     let opts = ImportOptions { target_fps: Some(a.fps), ..ImportOptions::default() };
     let clip = load_bvh_clip(&a.files, &opts)?;
     let cfg = TrackerConfig::default();
     let model = BodyModel::standard(&cfg)?;
     let (out, rep) = map_clip(&model, &cfg, &clip)?;
-    let written = save_bvh_clip(&out, &a.out)?;
+    let written = save_bvh_clip(&out, &out_prefix)?;
     if a.json {
         let mut v = serde_json::to_value(&rep).map_err(|e| Error::Runtime(format!("report to JSON: {e}")))?;
         v["outputs"] = serde_json::json!(written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>());
