@@ -31,7 +31,7 @@ fn generate_calls_keep_rss_flat() {
                 Some(f) => assert!(*f == d, "call {i}: the same request gave another clip"),
             }
         }
-        if i + 1 == warmup || (i + 1) % 50 == 0 || i + 1 == n {
+        if i + 1 == warmup || (i + 1) % (n / 10).max(1) == 0 || i + 1 == n {
             rss.push((i + 1, rss_kib()));
         }
     }
