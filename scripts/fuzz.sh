@@ -23,7 +23,7 @@ if [[ "${1:-}" == "--ci" ]]; then
     rc=0
     PHYSIINTER_FUZZ_SECONDS="${FUZZ_SECONDS:-20}" cargo test --quiet --test reliability_fuzz -- --nocapture \
         >"$log" 2>&1 || rc=$?
-    grep -E "^fuzz |test result|panicked|saved|FAILED" "$log" || true
+    grep -oE "fuzz [a-z_]+: [0-9]+ corpus.*|test result.*|panicked.*|input saved.*|FAILED.*" "$log" || true
     [[ $rc -eq 0 ]] || tail -60 "$log"
     rm -f "$log"
     exit $rc
