@@ -30,7 +30,7 @@ except RuntimeError as e:
 s.prompt = "two people shake hands"
 s.seconds = 2.0
 s.seed = 11
-s.physics = False
+s.physics = True  # the generator runs the physical mapping (Rust side)
 colls_before = set(bpy.data.collections.keys())
 assert bpy.ops.physiinter.generate() == {"FINISHED"}
 assert s.running and bpy.app.timers.is_registered(ops.poll_job)
@@ -56,7 +56,7 @@ arms = sorted((o for o in coll.objects if o.type == "ARMATURE"), key=lambda o: o
 
 # the library's own output for the same request
 gen = pi.Generator(native.model_dir(), ort_library=native.ort_library())
-ref = gen.generate("two people shake hands", seconds=2.0, seed=11, physics=False)
+ref = gen.generate("two people shake hands", seconds=2.0, seed=11, physics=True)
 pos = ref.positions()
 P, F = pos.shape[:2]
 assert len(arms) == P == 2, [o.name for o in coll.objects]

@@ -93,3 +93,11 @@ def test_bad_bundle_is_a_model_error(tmp_path):
     from conftest import ort_library
     with pytest.raises(physiinter.ModelError):
         physiinter.Generator(tmp_path, ort_library=ort_library())
+
+
+def test_generate_with_physics(generator):
+    stages = []
+    clip, rep = generator.generate("two people shake hands", frames=32, seed=2, physics=True,
+                                   progress=lambda p: stages.append(p.stage), report=True)
+    assert rep["physics"] is True and "physics" in stages
+    assert clip.shape == (2, 32) and clip.metrics()["penetration_mm"] >= 0.0
