@@ -141,29 +141,40 @@ for src in "${cxx_programs[@]}"; do
         echo "   asan+ubsan: clean"
     fi
 done
-if [[ -f samples/cpp/CMakeLists.txt ]]; then
-    command -v cmake >/dev/null || { echo "hosts: cmake not installed" >&2; exit 1; }
-    echo "-- samples/cpp with CMake: find_package(PhysiInter) from the SDK"
-    cmake -S samples/cpp -B "$out/cmake-find" -DCMAKE_PREFIX_PATH="$sdk" -DCMAKE_BUILD_TYPE=Release >"$out/cmake-find.log" 2>&1 \
-        || { cat "$out/cmake-find.log"; exit 1; }
-    cmake --build "$out/cmake-find" -j2 >>"$out/cmake-find.log" 2>&1 || { cat "$out/cmake-find.log"; exit 1; }
-    run_cxx game_loop "$out/cmake-find/game_loop" | tail -2
-    echo "-- samples/cpp with CMake: add_subdirectory from a parent project"
-    mkdir -p "$out/parent"
-    cat >"$out/parent/CMakeLists.txt" <<CM
+command -v cmake >/dev/null || { echo "hosts: cmake not installed" >&2; exit 1; }
+cmake_dirs=(bindings/cpp/tests)
+[[ -f samples/cpp/CMakeLists.txt ]] && cmake_dirs+=(samples/cpp)
+for dir in "${cmake_dirs[@]}"; do
+    tag="$(echo "$dir" | tr '/' '_')"
+    echo "-- $dir with CMake: find_package(PhysiInter) from the SDK"
+    cmake -S "$dir" -B "$out/cmake-find-$tag" -DCMAKE_PREFIX_PATH="$sdk" -DCMAKE_BUILD_TYPE=Release \
+        >"$out/cmake-find-$tag.log" 2>&1 || { cat "$out/cmake-find-$tag.log"; exit 1; }
+    cmake --build "$out/cmake-find-$tag" -j2 >>"$out/cmake-find-$tag.log" 2>&1 \
+        || { cat "$out/cmake-find-$tag.log"; exit 1; }
+    echo "-- $dir with CMake: add_subdirectory from a parent project"
+    mkdir -p "$out/parent-$tag"
+    cat >"$out/parent-$tag/CMakeLists.txt" <<CM
 cmake_minimum_required(VERSION 3.16)
 project(parent_engine CXX)
 add_library(PhysiInter::physiinter SHARED IMPORTED)
 set_target_properties(PhysiInter::physiinter PROPERTIES
   IMPORTED_LOCATION "$lib_dir/libphysiinter.so" IMPORTED_NO_SONAME TRUE
   INTERFACE_INCLUDE_DIRECTORIES "$root/include;$root/bindings/cpp")
-add_subdirectory("$root/samples/cpp" samples_cpp)
+add_subdirectory("$root/$dir" sub)
 CM
-    cmake -S "$out/parent" -B "$out/cmake-sub" -DCMAKE_BUILD_TYPE=Release >"$out/cmake-sub.log" 2>&1 \
-        || { cat "$out/cmake-sub.log"; exit 1; }
-    cmake --build "$out/cmake-sub" -j2 >>"$out/cmake-sub.log" 2>&1 || { cat "$out/cmake-sub.log"; exit 1; }
-    run_cxx game_loop "$out/cmake-sub/samples_cpp/game_loop" | tail -2
-fi
+    cmake -S "$out/parent-$tag" -B "$out/cmake-sub-$tag" -DCMAKE_BUILD_TYPE=Release >"$out/cmake-sub-$tag.log" 2>&1 \
+        || { cat "$out/cmake-sub-$tag.log"; exit 1; }
+    cmake --build "$out/cmake-sub-$tag" -j2 >>"$out/cmake-sub-$tag.log" 2>&1 || { cat "$out/cmake-sub-$tag.log"; exit 1; }
+    for exe in "$out/cmake-find-$tag"/* "$out/cmake-sub-$tag/sub"/*; do
+        [[ -f "$exe" && -x "$exe" ]] || continue
+        name="$(basename "$exe")"
+        case "$name" in test_wrapper_static) kind=test_wrapper ;; *) kind="$name" ;; esac
+        if [[ "$name" == *_static ]] && ldd "$exe" | grep -q libphysiinter; then
+            echo "hosts: $exe links the shared library" >&2; exit 1
+        fi
+        echo "   $(basename "$(dirname "$exe")")/$name: $(run_cxx "$kind" "$exe" | tail -1)"
+    done
+done
 
 # ---------------------------------------------------------------- 4. Python
 step "Python: pip install bindings/python, pytest, samples/python"
