@@ -71,8 +71,11 @@ for src in "${tests[@]}"; do
             -fsanitize=address,undefined -fno-sanitize-recover=all -Iinclude "$src" \
             -o "$out/$name.asan" "${link[@]}"
         # Check that the sanitizer runtime is really linked (not silently dropped).
-        if ! nm "$out/$name.asan" | grep -q '__asan_init\|__asan_report' \
-            && ! ldd "$out/$name.asan" | grep -q libasan; then
+        # (via files, not pipes: `grep -q` closing a pipe early fails the pipeline under pipefail)
+        nm "$out/$name.asan" >"$out/$name.asan.nm" 2>/dev/null || true
+        ldd "$out/$name.asan" >"$out/$name.asan.ldd" 2>/dev/null || true
+        if ! grep -q '__asan_init\|__asan_report' "$out/$name.asan.nm" \
+            && ! grep -q libasan "$out/$name.asan.ldd"; then
             echo "AddressSanitizer is not linked into $name.asan" >&2; exit 1
         fi
         ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:halt_on_error=1 \
