@@ -25,9 +25,9 @@ pub fn forward(
     out_pos: &mut [Vec3],
     mut out_global: Option<&mut [Quat]>,
 ) {
-    let n = sk.len();
+    let n = sk.len().min(MAX_JOINTS).min(out_pos.len());
     debug_assert!(out_pos.len() >= n);
-    let mut global = [Quat::IDENTITY; 64];
+    let mut global = [Quat::IDENTITY; MAX_JOINTS];
     for j in 0..n {
         let l = local.get(j).copied().unwrap_or(Quat::IDENTITY);
         match sk.parent(j) {
@@ -74,10 +74,29 @@ pub fn inverse_frame(
     n_rot: usize,
     prev_global: Option<&[Quat]>,
 ) -> (Vec<Quat>, Vec<Quat>) {
-    let n = sk.len().min(64);
-    let given = p.len().min(n);
+    let n = sk.len().min(MAX_JOINTS);
     let mut global = vec![Quat::IDENTITY; n];
-    let mut local = vec![Quat::IDENTITY; n_rot.min(n)];
+    let mut local = vec![Quat::IDENTITY; n];
+    inverse_frame_into(sk, p, prev_global, &mut local, &mut global);
+    local.truncate(n_rot.min(n));
+    (local, global)
+}
+
+/// Largest skeleton the kinematics functions handle.
+pub const MAX_JOINTS: usize = 64;
+
+/// Allocation-free [`inverse_frame`]: writes one local and one global rotation per skeleton
+/// joint into `local` and `global` (each at least `sk.len()` long). `p` holds the global
+/// positions of the first `p.len()` joints; joints with no child among them get the identity.
+pub fn inverse_frame_into(
+    sk: &Skeleton,
+    p: &[Vec3],
+    prev_global: Option<&[Quat]>,
+    local: &mut [Quat],
+    global: &mut [Quat],
+) {
+    let n = sk.len().min(MAX_JOINTS).min(local.len()).min(global.len());
+    let given = p.len().min(n);
     let mut children: [usize; 8] = [0; 8];
     for j in 0..n {
         let parent_global = sk.parent(j).map(|q| global[q]).unwrap_or(Quat::IDENTITY);
@@ -101,14 +120,14 @@ pub fn inverse_frame(
                 } else {
                     let minimal = shortest_arc_safe(rest_dir, target, parent_global) * parent_global;
                     match prev_global {
-                        Some(prev) => {
+                        Some(prev) if j < prev.len() => {
                             // Twist about the bone that brings `minimal` closest to last frame.
                             let rel = prev[j] * minimal.inverse();
                             let theta = super::rotation::twist_angle(rel, target)
                                 * (1.0 - TWIST_RELAX_PER_FRAME);
                             (Quat::from_axis_angle(target, theta) * minimal).normalize()
                         }
-                        None => minimal,
+                        _ => minimal,
                     }
                 }
             }
@@ -123,11 +142,8 @@ pub fn inverse_frame(
             }
         };
         global[j] = g;
-        if j < local.len() {
-            local[j] = (parent_global.inverse() * g).normalize();
-        }
+        local[j] = (parent_global.inverse() * g).normalize();
     }
-    (local, global)
 }
 
 /// Shortest arc from `from` to `to`, robust to the antiparallel case (then a half turn about an

@@ -63,9 +63,13 @@ pub fn wrap_angle(a: f32) -> f32 {
 }
 
 /// Angle between two rotations, radians in [0, π].
+///
+/// Computed as `2·atan2(|v|, |w|)` of the relative rotation, which stays accurate for tiny
+/// angles (an `acos` of the dot product loses everything below ~1e-3 rad in f32).
 pub fn angle_between(a: Quat, b: Quat) -> f32 {
-    let d = a.dot(b).abs().min(1.0);
-    2.0 * d.acos()
+    let r = a.conjugate() * b;
+    let v = Vec3::new(r.x, r.y, r.z).length();
+    2.0 * v.atan2(r.w.abs())
 }
 
 /// Convert our 6D layout to InterGen's row-by-row layout `(R00, R01, R10, R11, R20, R21)`.
@@ -109,6 +113,16 @@ mod tests {
     fn degenerate_6d_is_identity() {
         assert_eq!(mat3_from_6d(&[0.0; 6]), Mat3::IDENTITY);
         assert_eq!(mat3_from_6d(&[1.0, 0.0, 0.0, 2.0, 0.0, 0.0]), Mat3::IDENTITY);
+    }
+
+    #[test]
+    fn angle_between_is_accurate_for_small_and_large_angles() {
+        let a = Quat::from_rotation_x(0.3);
+        for want in [1e-5f32, 1e-3, 0.5, 3.0] {
+            let b = a * Quat::from_rotation_y(want);
+            assert!((angle_between(a, b) - want).abs() < 1e-6 + want * 1e-4, "{want}");
+        }
+        assert!(angle_between(a, -a) < 1e-6);
     }
 
     #[test]
