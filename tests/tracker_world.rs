@@ -52,7 +52,7 @@ fn rest_pose_stands_still_on_the_ground() {
     let h = model.skeleton().rest_root_height;
     let q = [Quat::IDENTITY; NUM_JOINTS];
     b.set(0, Vec3::new(0.0, h, 0.0), &q);
-    for tick in 0..300 {
+    for _ in 0..300 {
         b.step(&mut w, 1.0 / 60.0).unwrap();
     }
     let s = w.status(0).unwrap();
@@ -239,7 +239,7 @@ fn state_rollback_replays_the_same_motion() {
     }
     let mut snap = vec![0.0; w.state_len()];
     w.get_state(&mut snap).unwrap();
-    let mut play = |w: &mut World, b: &mut Bufs| {
+    let play = |w: &mut World, b: &mut Bufs| {
         for tick in 30..60 {
             b.set(0, Vec3::new(0.0, h, 0.0), &bent_pose(tick as f32 / 30.0));
             b.step(w, 1.0 / 60.0).unwrap();

@@ -7,7 +7,6 @@
 
 pub mod body;
 pub mod config;
-pub mod ik;
 pub mod mapping;
 pub mod world;
 

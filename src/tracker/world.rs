@@ -12,7 +12,6 @@ use crate::skeleton::{joint, NUM_JOINTS};
 
 use super::body::{BodyModel, PartShape};
 use super::config::TrackerConfig;
-use super::ik;
 
 /// Most agents one world can hold.
 pub const MAX_AGENTS: usize = 16;
@@ -435,7 +434,7 @@ impl World {
                     let prev = ag.ctrl.ik_has_prev.then_some(&ag.ctrl.ik_global);
                     let mut local = [Quat::IDENTITY; NUM_JOINTS];
                     let mut global = [Quat::IDENTITY; NUM_JOINTS];
-                    ik::inverse_frame_into(sk, &p, prev, &mut local, &mut global);
+                    kinematics::inverse_frame_into(sk, &p, prev.map(|g| g.as_slice()), &mut local, &mut global);
                     if local.iter().any(|q| !q.is_finite()) {
                         return Err(agent_err(a, Error::NonFinite("IK of the position targets failed".into())));
                     }
