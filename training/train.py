@@ -171,7 +171,13 @@ def main(argv=None) -> None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.json").write_text(json.dumps(cfg, indent=1))
     kin = L.Kinematics(load_skeleton(), load_markers())
+    # Rank 0 exports the text encoder and fills the embedding cache (training/runs/text_cache)
+    # first; the other ranks wait, then read the cache, so no two processes write it at once.
+    if ddp and rank != 0:
+        dist.barrier()
     data = MotionData(a.data, tc.get("holdout", []), TextEmbedder())
+    if ddp and rank == 0:
+        dist.barrier()
     mean, std = data.mean.to(dev), data.std.to(dev)
     mc = ModelConfig.from_dict(cfg["model"])
     model = Denoiser(mc).to(dev)
