@@ -12,31 +12,7 @@
 #include <string.h>
 #include <unistd.h>
 
-static int failures = 0;
-static int checks = 0;
-
-#define CHECK(cond)                                                                        \
-    do {                                                                                   \
-        checks++;                                                                          \
-        if (!(cond)) {                                                                     \
-            failures++;                                                                    \
-            fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);       \
-        }                                                                                  \
-    } while (0)
-
-#define CHECK_STATUS(expr, expected)                                                       \
-    do {                                                                                   \
-        physiinter_status st_ = (expr);                                                    \
-        checks++;                                                                          \
-        if (st_ != (expected)) {                                                           \
-            char msg_[512] = "";                                                           \
-            size_t n_ = 0;                                                                 \
-            physiinter_last_error_message(msg_, sizeof msg_, &n_);                         \
-            failures++;                                                                    \
-            fprintf(stderr, "%s:%d: %s returned %u, expected %u (last error: %s)\n",      \
-                    __FILE__, __LINE__, #expr, (unsigned)st_, (unsigned)(expected), msg_); \
-        }                                                                                  \
-    } while (0)
+#include "check.h"
 
 static const int PARENTS[PHYSIINTER_NUM_JOINTS] = {-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8,
                                                    9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};

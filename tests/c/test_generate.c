@@ -13,31 +13,7 @@
 #include <string.h>
 #include <time.h>
 
-static int failures = 0;
-static int checks = 0;
-
-#define CHECK(cond)                                                                        \
-    do {                                                                                   \
-        checks++;                                                                          \
-        if (!(cond)) {                                                                     \
-            failures++;                                                                    \
-            fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);       \
-        }                                                                                  \
-    } while (0)
-
-#define CHECK_STATUS(expr, expected)                                                       \
-    do {                                                                                   \
-        physiinter_status st_ = (expr);                                                    \
-        checks++;                                                                          \
-        if (st_ != (expected)) {                                                           \
-            char msg_[1024] = "";                                                          \
-            size_t n_ = 0;                                                                 \
-            physiinter_last_error_message(msg_, sizeof msg_, &n_);                         \
-            failures++;                                                                    \
-            fprintf(stderr, "%s:%d: %s returned %u, expected %u (last error: %s)\n",      \
-                    __FILE__, __LINE__, #expr, (unsigned)st_, (unsigned)(expected), msg_); \
-        }                                                                                  \
-    } while (0)
+#include "check.h"
 
 static void last_error(char *buf, size_t n) {
     size_t written = 0;
