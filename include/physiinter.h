@@ -155,6 +155,13 @@ enum physiinter_stage
 typedef uint32_t physiinter_stage;
 #endif // __cplusplus
 
+// The humanoid body model of the physical-mapping tracker (24 rigid parts on the standard
+// skeleton, masses, shapes). Shared and read-only: a `const physiinter_body_model*` may be
+// used from several threads at once. Created by `physiinter_body_model_new`, released with
+// `physiinter_body_model_free`; trackers copy what they need, so the model may be freed while
+// trackers made from it live on.
+typedef struct physiinter_body_model physiinter_body_model;
+
 // A motion clip: persons × frames on the standard 24-joint skeleton.
 //
 // Shared and read-only: a `const physiinter_clip*` may be used from several threads at once.
@@ -182,6 +189,22 @@ typedef struct physiinter_job physiinter_job;
 // `physiinter_report_json`. Shared, read-only, thread-safe; released with
 // `physiinter_report_free`.
 typedef struct physiinter_report physiinter_report;
+
+// A simulated scene: a ground plane and 1..16 humanoid agents tracking per-tick targets.
+//
+// Per-tick buffers are caller-owned flat `float` arrays, agent-major (`[agent][joint][c]`),
+// joints in the order of the standard 24-joint skeleton (`PHYSIINTER_NUM_JOINTS`: the 22
+// SMPL body joints in HumanML3D order, then left_hand, right_hand). Units: metres, seconds,
+// m/s; Y up, ground y = 0. Per agent: root position 3 floats; joint positions 72 floats
+// (global); rotations 96 floats (24 local quaternions `x, y, z, w`, each relative to its
+// parent joint, the root's = its global orientation); root velocity 3 floats.
+//
+// OWNED and mutable: one call at a time per tracker. Calls on one tracker must not overlap;
+// an overlapping call (from another thread) is refused with `PHYSIINTER_HANDLE_BUSY` (never a
+// data race). Different trackers may be stepped on different threads at once, and a tracker
+// may move between threads between calls. Created by `physiinter_tracker_new`, released with
+// `physiinter_tracker_free`.
+typedef struct physiinter_tracker physiinter_tracker;
 
 // Options for `physiinter_clip_load_bvh`. Initialise with `physiinter_bvh_options_default`,
 // then change fields; `struct_size` must stay `sizeof(physiinter_bvh_options)`.
@@ -307,6 +330,107 @@ typedef struct physiinter_metrics {
     // Zero.
     uint8_t reserved[3];
 } physiinter_metrics;
+
+// Configuration of the tracker (rates, masses, gains, root assist, failure rule).
+// Initialise with `physiinter_tracker_config_default` (the library's documented defaults),
+// then change fields; `struct_size` must stay `sizeof(physiinter_tracker_config)`. Every
+// value is validated when used (`PHYSIINTER_INVALID_ARGUMENT` / `PHYSIINTER_NON_FINITE`
+// naming the field).
+typedef struct physiinter_tracker_config {
+    // `sizeof(physiinter_tracker_config)`; lets the struct grow in later versions.
+    uint32_t struct_size;
+    // Internal physics rate, Hz (10..2000). A tick of `dt` seconds runs
+    // `max(1, round(dt * physics_hz))` physics steps.
+    float physics_hz;
+    // Solver iterations per physics step (1..64).
+    uint32_t solver_iterations;
+    // Rotational inertia added to every body part, kg·m² (0..10).
+    float armature;
+    // Gravity, m/s², pointing −Y (0..100).
+    float gravity;
+    // Total body mass, kg (1..1000). Used by `physiinter_body_model_new`; a tracker uses the
+    // mass of the model it is given.
+    float body_mass;
+    // Friction coefficient of body parts and the ground (0..10).
+    float friction;
+    // Friction coefficient of the feet, combined with the ground's by the maximum (0..10).
+    float foot_friction;
+    // Multiplier on every joint gain (0..100).
+    float gain_scale;
+    // Root assist: pelvis position stiffness, 1/s² (acceleration per metre of error).
+    float root_kp;
+    // Root assist: damping toward the target root velocity, 1/s.
+    float root_kd;
+    // Root assist: largest horizontal force, fraction of body weight.
+    float root_max_horizontal;
+    // Root assist: largest upward force, fraction of body weight (below 1, so the assist can
+    // never hold a body in the air).
+    float root_max_up;
+    // Root assist: largest downward force, fraction of body weight.
+    float root_max_down;
+    // Root assist: orientation stiffness, 1/s².
+    float root_rot_kp;
+    // Root assist: orientation damping, 1/s.
+    float root_rot_kd;
+    // Root assist: largest torque, N·m.
+    float root_max_torque;
+    // Failure rule: mean joint position error above this, metres.
+    float fail_mean_error;
+    // Failure rule: head this much lower than the target's head, metres.
+    float fail_head_drop;
+    // Ticks over which the output blends back to the tracked pose after a failure (0..10000).
+    uint32_t recovery_blend_ticks;
+    // Clearance above the ground when an agent is placed (reset, recovery), metres (0..1).
+    float placement_clearance;
+    // Joint-motor stiffness per joint, N·m/rad, index = skeleton joint (joint 0, the root, is
+    // unused); multiplied by `gain_scale`.
+    float joint_kp[24];
+    // Joint-motor damping per joint, N·m·s/rad (same indexing as `joint_kp`).
+    float joint_kd[24];
+    // 1 = feed the target joint velocity to the motors, 0 = position targets only.
+    uint8_t velocity_feedforward;
+    // Must be zero.
+    uint8_t reserved[3];
+} physiinter_tracker_config;
+
+// What happened to one agent in the last tick, plus running totals since its last reset;
+// filled by `physiinter_tracker_status`.
+//
+// Set `struct_size = sizeof(physiinter_agent_status)` before the call; the library fills the
+// fields that fit in `struct_size` bytes and stores the number of bytes filled back in
+// `struct_size` (so older and newer callers both work).
+typedef struct physiinter_agent_status {
+    // In: `sizeof(physiinter_agent_status)` as the caller knows it. Out: the bytes filled.
+    uint32_t struct_size;
+    // Mean joint distance between the simulated body and the target at the end of the last
+    // tick, metres.
+    float mean_error_m;
+    // 1 when the agent failed in the last tick (drifted or fell) and was put back on its
+    // target, else 0.
+    uint8_t failed;
+    // 1 while the output blends back from a failure (the tick counts as affected), else 0.
+    uint8_t recovering;
+    // Zero.
+    uint8_t reserved[2];
+    // Root-assist force of the last physics step, fraction of body weight (magnitude).
+    float assist_force_fraction;
+    // Upward root-assist force of the last physics step, fraction of body weight.
+    float assist_up_fraction;
+    // Root-assist torque of the last physics step, N·m.
+    float assist_torque_nm;
+    // Failures since the agent's last reset.
+    uint32_t failures;
+    // Zero.
+    uint32_t reserved2;
+    // Physics steps since the agent's last reset.
+    uint64_t steps;
+    // Mean over those steps of the assist force fraction (0 before the first step).
+    double mean_assist_force_fraction;
+    // Mean over those steps of the upward assist fraction.
+    double mean_assist_up_fraction;
+    // Mean over those steps of the assist torque, N·m.
+    double mean_assist_torque_nm;
+} physiinter_agent_status;
 
 #ifdef __cplusplus
 extern "C" {
@@ -490,6 +614,146 @@ size_t physiinter_metrics_size(void);
 physiinter_status physiinter_clip_tracking_error(const struct physiinter_clip *a,
                                                  const struct physiinter_clip *b,
                                                  float *out_mm);
+
+// Write the library's default tracker configuration into `*out` (`struct_size` set; the
+// values are `TrackerConfig::default()` of this library build). Thread-safe.
+physiinter_status physiinter_tracker_config_default(struct physiinter_tracker_config *out);
+
+// `sizeof(physiinter_tracker_config)` as this library defines it (for bindings that cannot
+// include the header). Thread-safe.
+size_t physiinter_tracker_config_size(void);
+
+// `sizeof(physiinter_agent_status)` as this library defines it (for bindings that cannot
+// include the header). Thread-safe.
+size_t physiinter_agent_status_size(void);
+
+// Build the standard humanoid body model for `config` (NULL = defaults; its `body_mass` sets
+// the mass). On success `*out_model` receives a new shared model (free it with
+// `physiinter_body_model_free`). Thread-safe.
+physiinter_status physiinter_body_model_new(const struct physiinter_tracker_config *config,
+                                            const struct physiinter_body_model **out_model);
+
+// Release the caller's reference to a body model. NULL is a no-op. Thread-safe.
+void physiinter_body_model_free(const struct physiinter_body_model *model);
+
+// Create a tracker: a ground plane plus `agents` (1..16) humanoids of `model`, standing in
+// the rest pose 2 m apart along X, simulated with `config` (NULL = defaults). All memory is
+// allocated here; stepping does not allocate. On success `*out_tracker` receives the tracker
+// (free it with `physiinter_tracker_free`). Thread-safe (the new tracker is owned: see
+// `physiinter_tracker`).
+physiinter_status physiinter_tracker_new(const struct physiinter_body_model *model,
+                                         const struct physiinter_tracker_config *config,
+                                         uint32_t agents,
+                                         struct physiinter_tracker **out_tracker);
+
+// Number of agents of the tracker into `*out_agents`.
+physiinter_status physiinter_tracker_agents(struct physiinter_tracker *tracker,
+                                            uint32_t *out_agents);
+
+// Place `agent` (0-based) in a pose: `root` = pelvis position (3 floats, m), `local` = the 24
+// local rotations (96 floats, quaternions `x, y, z, w`; normalized, zero length is an error;
+// the root's is its global orientation), `root_velocity` = pelvis velocity (3 floats, m/s) or
+// NULL (with `root_velocity_len` 0) for rest. The body is lifted so no part is below the
+// ground; the agent's targets become this pose and its failure counters restart. Bad input
+// (wrong lengths, NaN, zero quaternions, coordinates beyond 10 km, agent out of range) gives
+// an error and leaves the tracker exactly as it was.
+physiinter_status physiinter_tracker_reset(struct physiinter_tracker *tracker,
+                                           uint32_t agent,
+                                           const float *root,
+                                           size_t root_len,
+                                           const float *local,
+                                           size_t local_len,
+                                           const float *root_velocity,
+                                           size_t root_velocity_len);
+
+// Advance every agent by `dt` seconds (0 < dt <= 0.5) toward rotation-based targets and write
+// the simulated poses. Inputs, agent-major: `root` = `3 * agents` floats (pelvis positions,
+// m), `local` = `96 * agents` floats (24 local rotations per agent, quaternions `x, y, z, w`,
+// normalized here, zero length is an error; joint order = the standard 24-joint skeleton; the
+// root's rotation is its global orientation). Outputs (caller-owned, at least the sizes given;
+// only those floats are written, and only on success): `out_positions` = `72 * agents` (24
+// global joint positions, m, Y up), `out_local` = `96 * agents` (local rotations, same layout
+// as `local`), `out_root_velocity` = `3 * agents` (pelvis velocity, m/s). Each `*_len` is the
+// buffer's length in floats; inputs must have exactly the size given (else
+// `PHYSIINTER_INVALID_ARGUMENT`), outputs at least (else `PHYSIINTER_BUFFER_TOO_SMALL`);
+// output buffers must not overlap each other or the inputs. Runs `max(1, round(dt *
+// physics_hz))` physics steps with targets interpolated from the previous tick's. A target
+// far from the body (a teleport) is handled as a failure and recovery, see
+// `physiinter_tracker_status`. On any error the tracker is left exactly as it was. Does not
+// allocate.
+physiinter_status physiinter_tracker_step_rotations(struct physiinter_tracker *tracker,
+                                                    const float *root,
+                                                    size_t root_len,
+                                                    const float *local,
+                                                    size_t local_len,
+                                                    float dt,
+                                                    float *out_positions,
+                                                    size_t out_positions_len,
+                                                    float *out_local,
+                                                    size_t out_local_len,
+                                                    float *out_root_velocity,
+                                                    size_t out_root_velocity_len);
+
+// Like `physiinter_tracker_step_rotations` but with position-based targets: `joints` =
+// `72 * agents` floats (24 global joint positions per agent, m, agent-major, standard joint
+// order); the tracker solves the local rotations by inverse kinematics. Same outputs, rules
+// and guarantees. Does not allocate.
+physiinter_status physiinter_tracker_step_positions(struct physiinter_tracker *tracker,
+                                                    const float *joints,
+                                                    size_t joints_len,
+                                                    float dt,
+                                                    float *out_positions,
+                                                    size_t out_positions_len,
+                                                    float *out_local,
+                                                    size_t out_local_len,
+                                                    float *out_root_velocity,
+                                                    size_t out_root_velocity_len);
+
+// Number of floats in a state snapshot of this tracker into `*out_len` (depends on the
+// number of agents).
+physiinter_status physiinter_tracker_state_size(struct physiinter_tracker *tracker,
+                                                size_t *out_len);
+
+// Copy a snapshot of the simulation state (bodies and controller; for rollback or scrubbing)
+// into `buf` (`len` floats, at least `physiinter_tracker_state_size`); `*out_written` receives
+// the number of floats. `buf == NULL && len == 0` only stores the size. The snapshot is an
+// opaque float array: restore it with `physiinter_tracker_set_state` on a tracker with the
+// same agent count. The solver's warm-start caches are not included, so a replay from a
+// snapshot is close to, not bitwise equal to, the original run. Does not allocate.
+physiinter_status physiinter_tracker_get_state(struct physiinter_tracker *tracker,
+                                               float *buf,
+                                               size_t len,
+                                               size_t *out_written);
+
+// Restore a snapshot from `physiinter_tracker_get_state` (`len` must equal
+// `physiinter_tracker_state_size`). Validated first (length, finite values, non-zero
+// quaternions): on error the tracker is unchanged.
+physiinter_status physiinter_tracker_set_state(struct physiinter_tracker *tracker,
+                                               const float *state,
+                                               size_t len);
+
+// Status of `agent` after the last tick into `*out` (set `out->struct_size` first, see
+// `physiinter_agent_status`; at least 8 bytes).
+physiinter_status physiinter_tracker_status(struct physiinter_tracker *tracker,
+                                            uint32_t agent,
+                                            struct physiinter_agent_status *out);
+
+// Release a tracker. NULL is a no-op; a tracker in use by another call is left alone.
+void physiinter_tracker_free(struct physiinter_tracker *tracker);
+
+// Map a whole clip (1..16 persons, 5..1000 fps): simulate its persons tracking it at the
+// clip's frame rate with `model` and `config` (NULL = defaults), and return the corrected
+// clip in `*out_clip` (same persons, frames and fps; positions, velocities and rotations
+// agree; free with `physiinter_clip_free`) and, if `out_report` is not NULL, a report in
+// `*out_report` (free with `physiinter_report_free`; read with `physiinter_report_json`: one
+// JSON object with `before` and `after` (each with the keys of `physiinter metrics --json`),
+// `tracking_error_mm`, `success_rate`, `realtime_factor`, `failed_frames`, `recoveries`,
+// `assist`, …). Runs on the calling thread; thread-safe (the inputs are shared handles).
+physiinter_status physiinter_map_clip(const struct physiinter_body_model *model,
+                                      const struct physiinter_tracker_config *config,
+                                      const struct physiinter_clip *clip,
+                                      const struct physiinter_clip **out_clip,
+                                      const struct physiinter_report **out_report);
 
 // The library version as a static NUL-terminated string `"MAJOR.MINOR.PATCH"`.
 // Never NULL; never free it. Thread-safe.

@@ -32,6 +32,7 @@ pub mod generator;
 pub mod handle;
 pub mod metrics;
 pub mod status;
+pub mod tracker;
 pub mod version;
 
 use std::ffi::c_char;
