@@ -309,6 +309,147 @@ public:
     }
 };
 
+// ------------------------------------------------------------------ physical mapping (tracker)
+
+/// The library's default tracker configuration (edit fields, pass it on).
+inline physiinter_tracker_config tracker_config_default() {
+    physiinter_tracker_config c{};
+    detail::check(physiinter_tracker_config_default(&c), "physiinter_tracker_config_default");
+    return c;
+}
+
+/// The humanoid body model of the tracker (shared, read-only, thread-safe).
+class BodyModel : public detail::Handle<const physiinter_body_model, physiinter_body_model_free> {
+public:
+    using Handle::Handle;
+    /// The standard body for `config` (nullptr = the library's defaults).
+    static BodyModel create(const physiinter_tracker_config *config = nullptr) {
+        const physiinter_body_model *m = nullptr;
+        detail::check(physiinter_body_model_new(config, &m), "physiinter_body_model_new");
+        return BodyModel(m);
+    }
+};
+
+/// Caller-owned output buffers of one tick, sized for a tracker's agents (agent-major):
+/// `positions` 72 floats per agent (24 global joint positions, m), `local` 96 per agent (24
+/// local quaternions x, y, z, w), `root_velocity` 3 per agent (m/s). Reused every tick.
+struct Poses {
+    std::vector<float> positions, local, root_velocity;
+    /// Buffers for `agents` agents.
+    explicit Poses(uint32_t agents = 0)
+        : positions(size_t(agents) * PHYSIINTER_NUM_JOINTS * 3),
+          local(size_t(agents) * PHYSIINTER_NUM_JOINTS * 4),
+          root_velocity(size_t(agents) * 3) {}
+    /// Joint `j` of agent `a` (pointer to x, y, z).
+    const float *joint(uint32_t a, uint32_t j) const {
+        return &positions[(size_t(a) * PHYSIINTER_NUM_JOINTS + j) * 3];
+    }
+};
+
+/// The per-tick multi-agent tracker (OWNED: one call at a time; calls on one tracker must not
+/// overlap -- an overlapping call throws Error with PHYSIINTER_HANDLE_BUSY). Stepping does not
+/// allocate. On any error the tracker is left exactly as before the call.
+class Tracker : public detail::Handle<physiinter_tracker, physiinter_tracker_free> {
+public:
+    using Handle::Handle;
+
+    /// `agents` (1..16) humanoids of `model` (which may be destroyed afterwards).
+    static Tracker create(const BodyModel &model, uint32_t agents,
+                          const physiinter_tracker_config *config = nullptr) {
+        physiinter_tracker *t = nullptr;
+        detail::check(physiinter_tracker_new(model.get(), config, agents, &t), "physiinter_tracker_new");
+        return Tracker(t);
+    }
+    /// Number of agents.
+    uint32_t agents() const {
+        uint32_t n = 0;
+        detail::check(physiinter_tracker_agents(get(), &n), "physiinter_tracker_agents");
+        return n;
+    }
+    /// Output buffers sized for this tracker.
+    Poses make_poses() const { return Poses(agents()); }
+
+    /// Place `agent`: `root` 3 floats (m), `local` 96 floats (24 quaternions x, y, z, w),
+    /// `root_velocity` 3 floats (m/s) or nullptr for rest.
+    void reset(uint32_t agent, const float *root, const float *local,
+               const float *root_velocity = nullptr) {
+        detail::check(physiinter_tracker_reset(get(), agent, root, 3, local, PHYSIINTER_NUM_JOINTS * 4,
+                                               root_velocity, root_velocity ? 3 : 0),
+                      "physiinter_tracker_reset");
+    }
+    /// One tick toward rotation targets (`root` 3 per agent, `local` 96 per agent).
+    void step(const float *root, size_t root_len, const float *local, size_t local_len, float dt,
+              Poses &out) {
+        detail::check(physiinter_tracker_step_rotations(
+                          get(), root, root_len, local, local_len, dt, out.positions.data(),
+                          out.positions.size(), out.local.data(), out.local.size(),
+                          out.root_velocity.data(), out.root_velocity.size()),
+                      "physiinter_tracker_step_rotations");
+    }
+    /// One tick toward rotation targets held in vectors.
+    void step(const std::vector<float> &root, const std::vector<float> &local, float dt, Poses &out) {
+        step(root.data(), root.size(), local.data(), local.size(), dt, out);
+    }
+    /// One tick toward position targets (`joints` 72 floats per agent; IK inside).
+    void step_positions(const std::vector<float> &joints, float dt, Poses &out) {
+        detail::check(physiinter_tracker_step_positions(
+                          get(), joints.data(), joints.size(), dt, out.positions.data(),
+                          out.positions.size(), out.local.data(), out.local.size(),
+                          out.root_velocity.data(), out.root_velocity.size()),
+                      "physiinter_tracker_step_positions");
+    }
+    /// Floats in a state snapshot.
+    size_t state_size() const {
+        size_t n = 0;
+        detail::check(physiinter_tracker_state_size(get(), &n), "physiinter_tracker_state_size");
+        return n;
+    }
+    /// Snapshot into `out` (resized to `state_size()`; reuse it to avoid allocation).
+    void get_state(std::vector<float> &out) const {
+        out.resize(state_size());
+        size_t n = 0;
+        detail::check(physiinter_tracker_get_state(get(), out.data(), out.size(), &n),
+                      "physiinter_tracker_get_state");
+    }
+    /// A new snapshot.
+    std::vector<float> get_state() const {
+        std::vector<float> s;
+        get_state(s);
+        return s;
+    }
+    /// Restore a snapshot of a tracker with the same agent count.
+    void set_state(const std::vector<float> &state) {
+        detail::check(physiinter_tracker_set_state(get(), state.data(), state.size()),
+                      "physiinter_tracker_set_state");
+    }
+    /// Status of `agent` after the last tick.
+    physiinter_agent_status status(uint32_t agent) const {
+        physiinter_agent_status s{};
+        s.struct_size = static_cast<uint32_t>(sizeof s);
+        detail::check(physiinter_tracker_status(get(), agent, &s), "physiinter_tracker_status");
+        if (s.struct_size != sizeof s)
+            throw Error(PHYSIINTER_INVALID_STRUCT_SIZE,
+                        "physiinter_agent_status: library filled " + std::to_string(s.struct_size) +
+                            " bytes, header has " + std::to_string(sizeof s));
+        return s;
+    }
+};
+
+/// Result of map_clip: the corrected clip and its report (JSON with `before`, `after`, ...).
+struct Mapped {
+    Clip clip;
+    Report report;
+};
+
+/// Physical mapping of a whole clip (runs on this thread).
+inline Mapped map_clip(const BodyModel &model, const Clip &clip,
+                       const physiinter_tracker_config *config = nullptr) {
+    const physiinter_clip *c = nullptr;
+    const physiinter_report *r = nullptr;
+    detail::check(physiinter_map_clip(model.get(), config, clip.get(), &c, &r), "physiinter_map_clip");
+    return Mapped{Clip(c), Report(r)};
+}
+
 }  // namespace physiinter
 
 #endif  // PHYSIINTER_HPP

@@ -118,11 +118,12 @@ step "C++: physiinter.hpp, wrapper test, samples/cpp"
 printf '#include "physiinter.hpp"\nint main() { return physiinter_abi_version() == PHYSIINTER_ABI_VERSION ? 0 : 1; }\n' >"$out/hpp_only.cpp"
 "$CXX" -std=c++17 "${warn[@]}" -I"$sdk/include" -fsyntax-only "$out/hpp_only.cpp"
 echo "   physiinter.hpp compiles alone as C++17 with strict warnings"
-cxx_programs=(bindings/cpp/tests/test_wrapper.cpp)
+cxx_programs=(bindings/cpp/tests/test_wrapper.cpp bindings/cpp/tests/test_tracker.cpp)
 [[ -f samples/cpp/game_loop.cpp ]] && cxx_programs+=(samples/cpp/game_loop.cpp)
 run_cxx() {  # run_cxx NAME BINARY
     case "$1" in
         test_wrapper) "$2" "$data_dir" "$bundle" ;;
+        test_tracker) "$2" "$data_dir" ;;
         game_loop) "$2" "$data_dir/20_02.bvh" "$data_dir/21_02.bvh" ;;
     esac
 }
