@@ -19,6 +19,7 @@ from .core import (
     status_message,
     version,
 )
+from .tracker import BodyModel, Tracker, map_clip, tracker_config_default
 from .errors import *  # noqa: F401,F403  (PhysiInterError and one class per status)
 from .errors import ERROR_CLASSES, STATUS_NAMES, PhysiInterError, StructSizeError
 from .skeleton import JOINT_NAMES, PARENTS, rest_offsets
@@ -27,5 +28,6 @@ __all__ = [
     "ABI_VERSION", "NUM_JOINTS", "NUM_BODY_JOINTS", "load", "native", "Clip", "Generator", "Job",
     "Progress", "Report", "abi_version", "version", "check", "last_error_message",
     "status_message", "PhysiInterError", "StructSizeError", "ERROR_CLASSES", "STATUS_NAMES",
-    "JOINT_NAMES", "PARENTS", "rest_offsets",
+    "JOINT_NAMES", "PARENTS", "rest_offsets", "BodyModel", "Tracker", "map_clip",
+    "tracker_config_default",
 ]

@@ -13,6 +13,7 @@ from ctypes import (
     Structure,
     c_char,
     c_char_p,
+    c_double,
     c_float,
     c_size_t,
     c_uint8,
@@ -53,6 +54,14 @@ class physiinter_job(Structure):
 
 class physiinter_report(Structure):
     """Opaque report handle."""
+
+
+class physiinter_body_model(Structure):
+    """Opaque body-model handle (tracker)."""
+
+
+class physiinter_tracker(Structure):
+    """Opaque tracker handle."""
 
 
 # ---------------------------------------------------------------- plain-data structs
@@ -119,6 +128,55 @@ class physiinter_metrics(Structure):
         ("jerk_m_s3", c_float),
         ("has_interpenetration", c_uint8),
         ("reserved", c_uint8 * 3),
+    ]
+
+
+class physiinter_tracker_config(Structure):
+    _fields_ = [
+        ("struct_size", c_uint32),
+        ("physics_hz", c_float),
+        ("solver_iterations", c_uint32),
+        ("armature", c_float),
+        ("gravity", c_float),
+        ("body_mass", c_float),
+        ("friction", c_float),
+        ("foot_friction", c_float),
+        ("gain_scale", c_float),
+        ("root_kp", c_float),
+        ("root_kd", c_float),
+        ("root_max_horizontal", c_float),
+        ("root_max_up", c_float),
+        ("root_max_down", c_float),
+        ("root_rot_kp", c_float),
+        ("root_rot_kd", c_float),
+        ("root_max_torque", c_float),
+        ("fail_mean_error", c_float),
+        ("fail_head_drop", c_float),
+        ("recovery_blend_ticks", c_uint32),
+        ("placement_clearance", c_float),
+        ("joint_kp", c_float * 24),
+        ("joint_kd", c_float * 24),
+        ("velocity_feedforward", c_uint8),
+        ("reserved", c_uint8 * 3),
+    ]
+
+
+class physiinter_agent_status(Structure):
+    _fields_ = [
+        ("struct_size", c_uint32),
+        ("mean_error_m", c_float),
+        ("failed", c_uint8),
+        ("recovering", c_uint8),
+        ("reserved", c_uint8 * 2),
+        ("assist_force_fraction", c_float),
+        ("assist_up_fraction", c_float),
+        ("assist_torque_nm", c_float),
+        ("failures", c_uint32),
+        ("reserved2", c_uint32),
+        ("steps", c_uint64),
+        ("mean_assist_force_fraction", c_double),
+        ("mean_assist_up_fraction", c_double),
+        ("mean_assist_torque_nm", c_double),
     ]
 
 
@@ -202,12 +260,54 @@ PROTOTYPES = {
         status_t,
         [_P(physiinter_clip), _P(physiinter_clip), _P(c_float)],
     ),
+    # tracker
+    "physiinter_tracker_config_default": (status_t, [_P(physiinter_tracker_config)]),
+    "physiinter_tracker_config_size": (c_size_t, []),
+    "physiinter_agent_status_size": (c_size_t, []),
+    "physiinter_body_model_new": (
+        status_t,
+        [_P(physiinter_tracker_config), _P(_P(physiinter_body_model))],
+    ),
+    "physiinter_body_model_free": (None, [_P(physiinter_body_model)]),
+    "physiinter_tracker_new": (
+        status_t,
+        [_P(physiinter_body_model), _P(physiinter_tracker_config), c_uint32, _P(_P(physiinter_tracker))],
+    ),
+    "physiinter_tracker_agents": (status_t, [_P(physiinter_tracker), _P(c_uint32)]),
+    "physiinter_tracker_reset": (
+        status_t,
+        [_P(physiinter_tracker), c_uint32, _P(c_float), c_size_t, _P(c_float), c_size_t,
+         _P(c_float), c_size_t],
+    ),
+    "physiinter_tracker_step_rotations": (
+        status_t,
+        [_P(physiinter_tracker), _P(c_float), c_size_t, _P(c_float), c_size_t, c_float,
+         _P(c_float), c_size_t, _P(c_float), c_size_t, _P(c_float), c_size_t],
+    ),
+    "physiinter_tracker_step_positions": (
+        status_t,
+        [_P(physiinter_tracker), _P(c_float), c_size_t, c_float,
+         _P(c_float), c_size_t, _P(c_float), c_size_t, _P(c_float), c_size_t],
+    ),
+    "physiinter_tracker_state_size": (status_t, [_P(physiinter_tracker), _szp]),
+    "physiinter_tracker_get_state": (status_t, [_P(physiinter_tracker), _P(c_float), c_size_t, _szp]),
+    "physiinter_tracker_set_state": (status_t, [_P(physiinter_tracker), _P(c_float), c_size_t]),
+    "physiinter_tracker_status": (
+        status_t,
+        [_P(physiinter_tracker), c_uint32, _P(physiinter_agent_status)],
+    ),
+    "physiinter_tracker_free": (None, [_P(physiinter_tracker)]),
+    "physiinter_map_clip": (
+        status_t,
+        [_P(physiinter_body_model), _P(physiinter_tracker_config), _P(physiinter_clip),
+         _P(_P(physiinter_clip)), _P(_P(physiinter_report))],
+    ),
 }
 
 #: Output structs the caller sizes (no *_default): checked at load through
 #: `physiinter_<struct>_size()` when the library exports it, and on every call through the
 #: `struct_size` the library writes back (the bytes it filled).
-OUTPUT_STRUCTS = [physiinter_metrics]
+OUTPUT_STRUCTS = [physiinter_metrics, physiinter_agent_status]
 
 #: Options structs checked at load: (ctypes struct, name of its *_default function).
 #: The library's size is read from a `physiinter_<struct>_size()` export if it has one, else
@@ -216,6 +316,7 @@ STRUCTS = [
     (physiinter_bvh_options, "physiinter_bvh_options_default"),
     (physiinter_generator_config, "physiinter_generator_config_default"),
     (physiinter_request, "physiinter_request_default"),
+    (physiinter_tracker_config, "physiinter_tracker_config_default"),
 ]
 
 
