@@ -1,7 +1,8 @@
 """Blender test: import a real CMU BVH (Blender's own importer), check that the add-on hands
 the armature's animation to the library faithfully (export -> library load matches the
-library's load of the original file), then run "Make physical" on it and check the new
-standard-skeleton armature and action against the library's own mapping of the same clip.
+library's load of the original file), then run "Make physical" on an imported CMU pair and
+check the new standard-skeleton armatures and actions (frame and keyframe counts, feet not below
+the ground, agreement with the library's own mapping of the same files).
 Run: blender -b --factory-startup --python-exit-code 1 --python bindings/blender/tests/test_make_physical.py"""
 import os
 import sys
@@ -48,22 +49,98 @@ handoff_err = float(np.abs(a[:, :n] - b[:, :n]).max())
 print(f"hand-off Blender -> library vs direct import: max error {handoff_err * 1000:.2f} mm over {n} frames")
 assert handoff_err < 0.01, handoff_err
 
-# 3. "Make physical" on the imported armature
+# 3. "Make physical" on an imported CMU pair (two armatures, one world frame)
+pair = [os.path.join(common.CMU, f) for f in ("20_11.bvh", "21_11.bvh")]
 bpy.ops.object.select_all(action="DESELECT")
-cmu_obj.select_set(True)
-bpy.context.view_layer.objects.active = cmu_obj
-if not hasattr(pi, "map_clip"):
-    # The tracker's C ABI has not landed in this library build: the operator must say so
-    # through self.report (bpy.ops raises RuntimeError with the report), not crash or fake it.
-    n_actions = len(bpy.data.actions)
-    try:
-        bpy.ops.physiinter.make_physical()
-        raise AssertionError("make_physical must fail without the tracker ABI")
-    except RuntimeError as e:
-        assert "physical mapping is not available" in str(e), e
-    assert len(bpy.data.actions) == n_actions
-    print("made physical: NOT AVAILABLE (no tracker C ABI in this build) -- error reported cleanly")
-else:
-    raise AssertionError("the tracker ABI exists now: extend this test to check the mapped armature")
+imported = []
+for f in pair:
+    bpy.ops.import_anim.bvh(filepath=f, update_scene_fps=True, update_scene_duration=True)
+    imported.append(bpy.context.object)
+assert [o.name for o in imported] == ["20_11", "21_11"], [o.name for o in imported]
+bpy.ops.object.select_all(action="DESELECT")
+for o in imported:
+    o.select_set(True)
+bpy.context.view_layer.objects.active = imported[0]
+fps = scene.render.fps / scene.render.fps_base
+# What the library makes of the same files at the scene's rate (the operator hands Blender's
+# animation over at that rate, without resampling).
+direct = pi.Clip.load_bvh(pair, target_fps=None)
+assert abs(direct.fps - fps) < 1e-3, (direct.fps, fps)
+lib_mapped, lib_report = pi.map_clip(direct)
+n_actions = len(bpy.data.actions)
+result = bpy.ops.physiinter.make_physical()
+assert result == {"FINISHED"}, result
+failures = []
+phys = [bpy.data.objects.get(o.name + "_physical") for o in imported]
+if any(o is None for o in phys):
+    failures.append(f"physical armatures missing: {[o.name for o in bpy.data.objects]}")
+    common.done(failures)
+assert len(bpy.data.actions) == n_actions + 2, (n_actions, len(bpy.data.actions))
+frames = lib_mapped.frames
+for o in phys:
+    act = o.animation_data.action if o.animation_data else None
+    if act is None:
+        failures.append(f"{o.name}: no action")
+        continue
+    a, b = act.frame_range
+    if int(round(b - a)) + 1 != frames:
+        failures.append(f"{o.name}: action spans {a}..{b}, expected {frames} frames")
+    counts = {len(fc.keyframe_points) for fc in act.fcurves}
+    if counts != {frames}:
+        failures.append(f"{o.name}: keyframe counts {sorted(counts)}, expected {frames}")
+    if not armature.is_standard(o, pi.JOINT_NAMES):
+        failures.append(f"{o.name}: not on the standard skeleton")
+    if o.get("physiinter_source") not in ("20_11", "21_11"):
+        failures.append(f"{o.name}: physiinter_source {o.get('physiinter_source')}")
+if scene.frame_end - scene.frame_start + 1 != frames:
+    failures.append(f"scene range {scene.frame_start}..{scene.frame_end}, expected {frames} frames")
 
-common.done([])
+# Feet on, not below, the ground (Blender world z = library y) over the whole clip, and the
+# evaluated bones agree with the library's own mapping of the same files.
+feet = ["left_ankle", "right_ankle", "left_foot", "right_foot"]
+lib_pos = lib_mapped.positions()
+jidx = {n: i for i, n in enumerate(pi.JOINT_NAMES)}
+lowest, worst = 1e9, 0.0
+errs = []
+for f in range(frames):
+    scene.frame_set(scene.frame_start + f)
+    for p, o in enumerate(phys):
+        for bone in o.pose.bones:
+            w = armature.from_blender(o.matrix_world @ bone.head)
+            errs.append(float(np.linalg.norm(np.array(w) - lib_pos[p, f, jidx[bone.name]])))
+            if bone.name in feet:
+                lowest = min(lowest, float((o.matrix_world @ bone.head).z))
+mean_err = float(np.mean(errs))
+print(f"made physical: {len(phys)} armatures x {frames} frames at {fps:g} fps; lowest foot joint "
+      f"{lowest * 1000:.1f} mm above the ground; bones vs the library's mapping: mean "
+      f"{mean_err * 1000:.1f} mm, max {max(errs) * 1000:.1f} mm")
+if lowest < 0.0:
+    failures.append(f"a foot joint is {-lowest * 1000:.1f} mm below the ground")
+# The input handed over through Blender differs from the direct import by < 1 cm (step 2);
+# the mapped motion may differ a little more, but not by much.
+if mean_err > 0.03:
+    failures.append(f"physical armatures differ from the library's mapping by {mean_err * 1000:.1f} mm")
+
+# Body surfaces vs the ground, measured by the library on the written animation.
+d = armature.temp_dir()
+try:
+    back = pi.Clip.load_bvh(armature.bvh_paths_for(phys, d), fps_override=fps, target_fps=None,
+                            calibrate_floor=False)
+finally:
+    armature.remove_dir(d)
+m_back = back.metrics()
+pen_before = lib_report["before"]["penetration_mm"]
+print(f"made physical: penetration {pen_before:.2f} mm in the input -> {m_back['penetration_mm']:.2f} mm "
+      f"in the written actions")
+if m_back["penetration_mm"] > 1.0 or m_back["penetration_mm"] > pen_before:
+    failures.append(f"written actions penetrate the ground by {m_back['penetration_mm']:.2f} mm")
+
+# Errors come back through self.report, not a traceback: nothing selected.
+bpy.ops.object.select_all(action="DESELECT")
+try:
+    bpy.ops.physiinter.make_physical()
+    failures.append("make_physical ran with nothing selected")
+except RuntimeError as e:
+    assert "poll" in str(e) or "PhysiInter" in str(e), e
+
+common.done(failures)
