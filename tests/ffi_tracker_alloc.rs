@@ -1,0 +1,135 @@
+//! The tracker's C ABI adds no heap allocation to the per-tick path: a counting global allocator
+//! (this test binary only) compares `physiinter_tracker_step_*` / `_get_state` / `_set_state` /
+//! `_status` with the same ticks run on a `World` directly (rapier's own per-step allocations,
+//! documented in tests/tracker_alloc.rs, are the same on both sides and cancel out).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use physiinter::ffi::status::PHYSIINTER_OK;
+use physiinter::ffi::tracker::*;
+use physiinter::tracker::{BodyModel, PoseOut, Targets, TrackerConfig, World, POSITION_FLOATS, ROTATION_FLOATS};
+
+struct Counting;
+static COUNT: AtomicUsize = AtomicUsize::new(0);
+static ARMED: AtomicBool = AtomicBool::new(false);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if ARMED.load(Ordering::Relaxed) {
+            COUNT.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if ARMED.load(Ordering::Relaxed) {
+            COUNT.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    COUNT.store(0, Ordering::SeqCst);
+    ARMED.store(true, Ordering::SeqCst);
+    let r = f();
+    ARMED.store(false, Ordering::SeqCst);
+    (r, COUNT.load(Ordering::SeqCst))
+}
+
+/// Targets of tick `t` for `n` agents: rest pose with bending knees, 0.6 m apart.
+fn targets(t: usize, n: usize, h: f32, root: &mut [f32], local: &mut [f32]) {
+    for a in 0..n {
+        root[3 * a..3 * a + 3].copy_from_slice(&[0.6 * a as f32, h, 0.0]);
+        for j in 0..24 {
+            let b = a * ROTATION_FLOATS + 4 * j;
+            local[b..b + 4].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        }
+        let ang = 0.3 * (t as f32 * 0.1).sin();
+        for j in [4usize, 5] {
+            let b = a * ROTATION_FLOATS + 4 * j;
+            local[b..b + 4].copy_from_slice(&[(ang / 2.0).sin(), 0.0, 0.0, (ang / 2.0).cos()]);
+        }
+    }
+}
+
+#[test]
+fn c_abi_step_allocates_nothing_beyond_world_step() {
+    let n = 2;
+    let cfg = TrackerConfig::default();
+    let model = BodyModel::standard(&cfg).unwrap();
+    let h = model.skeleton().rest_root_height;
+    let mut world = World::new(&model, &cfg, n).unwrap();
+    let mut model_h: *const physiinter_body_model = std::ptr::null();
+    let mut tracker: *mut physiinter_tracker = std::ptr::null_mut();
+    unsafe {
+        assert_eq!(physiinter_body_model_new(std::ptr::null(), &mut model_h), PHYSIINTER_OK);
+        assert_eq!(physiinter_tracker_new(model_h, std::ptr::null(), n as u32, &mut tracker), PHYSIINTER_OK);
+    }
+    let (mut root, mut local) = (vec![0.0f32; 3 * n], vec![0.0f32; ROTATION_FLOATS * n]);
+    let (mut pos, mut ol, mut vel) = (vec![0.0f32; POSITION_FLOATS * n], vec![0.0f32; ROTATION_FLOATS * n], vec![0.0f32; 3 * n]);
+    let (mut pos2, mut ol2, mut vel2) = (pos.clone(), ol.clone(), vel.clone());
+    let mut state = vec![0.0f32; world.state_len()];
+    let mut state2 = state.clone();
+    let mut status = physiinter_agent_status { struct_size: std::mem::size_of::<physiinter_agent_status>() as u32, ..Default::default() };
+    let dt = 1.0 / 60.0;
+    let (mut direct, mut ffi) = (0usize, 0usize);
+    for tick in 0..300 {
+        targets(tick, n, h, &mut root, &mut local);
+        let joints_in: Vec<f32> = pos.clone(); // position targets: last tick's pose (outside the count)
+        let ((), a) = counted(|| {
+            let mut out = PoseOut { positions: &mut pos, local: &mut ol, root_velocity: &mut vel };
+            if tick % 3 == 2 {
+                world.step(&Targets::Positions { joints: &joints_in }, dt, &mut out).unwrap();
+            } else {
+                world.step(&Targets::Rotations { root: &root, local: &local }, dt, &mut out).unwrap();
+            }
+            if tick % 25 == 0 {
+                world.get_state(&mut state).unwrap();
+                world.set_state(&state).unwrap();
+            }
+            world.status(1).unwrap();
+        });
+        let joints_in2: Vec<f32> = pos2.clone();
+        let ((), b) = counted(|| unsafe {
+            let st = if tick % 3 == 2 {
+                physiinter_tracker_step_positions(
+                    tracker, joints_in2.as_ptr(), joints_in2.len(), dt, pos2.as_mut_ptr(), pos2.len(),
+                    ol2.as_mut_ptr(), ol2.len(), vel2.as_mut_ptr(), vel2.len(),
+                )
+            } else {
+                physiinter_tracker_step_rotations(
+                    tracker, root.as_ptr(), root.len(), local.as_ptr(), local.len(), dt, pos2.as_mut_ptr(),
+                    pos2.len(), ol2.as_mut_ptr(), ol2.len(), vel2.as_mut_ptr(), vel2.len(),
+                )
+            };
+            assert_eq!(st, PHYSIINTER_OK);
+            if tick % 25 == 0 {
+                let mut w = 0usize;
+                assert_eq!(physiinter_tracker_get_state(tracker, state2.as_mut_ptr(), state2.len(), &mut w), PHYSIINTER_OK);
+                assert_eq!(physiinter_tracker_set_state(tracker, state2.as_ptr(), state2.len()), PHYSIINTER_OK);
+            }
+            assert_eq!(physiinter_tracker_status(tracker, 1, &mut status), PHYSIINTER_OK);
+        });
+        // Same simulation on both sides (the C ABI is conversion only) ...
+        assert_eq!(pos, pos2, "tick {tick}: the C ABI changed the simulation");
+        assert_eq!(ol, ol2);
+        // ... and, after a warm-up in which rapier's buffers grow, the same allocations.
+        if tick >= 50 {
+            direct += a;
+            ffi += b;
+            assert_eq!(a, b, "tick {tick}: World::step made {a} allocations, the C ABI {b}");
+        }
+    }
+    eprintln!("250 ticks: World directly {direct} allocations, through the C ABI {ffi}");
+    unsafe {
+        physiinter_tracker_free(tracker);
+        physiinter_body_model_free(model_h);
+    }
+}
