@@ -734,6 +734,30 @@ mod tests {
     }
 
     #[test]
+    fn overlapping_calls_on_one_tracker_are_refused() {
+        use crate::ffi::status::{PHYSIINTER_HANDLE_BUSY, PHYSIINTER_OK};
+        let mut m: *const physiinter_body_model = std::ptr::null();
+        let mut t: *mut physiinter_tracker = std::ptr::null_mut();
+        unsafe {
+            assert_eq!(physiinter_body_model_new(std::ptr::null(), &mut m), PHYSIINTER_OK);
+            assert_eq!(physiinter_tracker_new(m, std::ptr::null(), 1, &mut t), PHYSIINTER_OK);
+            physiinter_body_model_free(m); // the tracker keeps its own copy
+            let mut n = 0u32;
+            {
+                // Another call is "inside" the tracker (as from a second thread).
+                let _busy = physiinter_tracker::box_mut(t, "t").unwrap();
+                assert_eq!(physiinter_tracker_agents(t, &mut n), PHYSIINTER_HANDLE_BUSY);
+                let mut s = 0usize;
+                assert_eq!(physiinter_tracker_state_size(t, &mut s), PHYSIINTER_HANDLE_BUSY);
+                physiinter_tracker_free(t); // refused while in use: nothing freed
+            }
+            assert_eq!(physiinter_tracker_agents(t, &mut n), PHYSIINTER_OK);
+            assert_eq!(n, 1);
+            physiinter_tracker_free(t);
+        }
+    }
+
+    #[test]
     fn overlap_is_detected() {
         let buf = [0.0f32; 10];
         let p = buf.as_ptr();
