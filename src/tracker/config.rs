@@ -21,8 +21,9 @@ pub struct TrackerConfig {
     /// Internal physics rate, Hz (default 60). A tick of length `dt` runs
     /// `max(1, round(dt * physics_hz))` physics steps, with targets interpolated between ticks.
     pub physics_hz: f32,
-    /// Rapier solver iterations per physics step (default 4; measured on the synthetic bench:
-    /// 2 iterations track 25 mm worse, 8 gain 10 mm for twice the cost).
+    /// Rapier solver iterations per physics step (default 8; on the eight CMU pairs, 4
+    /// iterations track 10 mm worse on average and let the stance leg sag, 12 gain 2 mm for
+    /// 1.5× the cost — `physiinter map --doc` measures it).
     pub solver_iterations: usize,
     /// Armature: rotational inertia added to every part, kg·m² (default 0.05). As in MuJoCo, it
     /// keeps light parts (toes, hands) from destabilizing the iterative solver; without it the
@@ -45,18 +46,34 @@ pub struct TrackerConfig {
     pub gain_scale: f32,
     /// Feed the target joint velocity to the motors (default true): removes most PD lag.
     pub velocity_feedforward: bool,
-    /// Root assist: stiffness of the pelvis pull toward its target position, 1/s² (acceleration
-    /// per metre of error, applied to the whole body mass; default 60).
+    /// Root assist: stiffness of the pull toward the target position, 1/s² (acceleration per
+    /// metre of error, applied to the whole body mass or per part, see `part_assist`;
+    /// default 200).
     pub root_kp: f32,
-    /// Root assist: damping toward the target root velocity, 1/s (default 14).
+    /// Root assist: damping toward the target velocity, 1/s (default 30).
     pub root_kd: f32,
-    /// Root assist: largest horizontal force as a fraction of body weight (default 0.6).
+    /// Root assist: largest total horizontal force as a fraction of body weight (default 1.5;
+    /// at 0.6 walking pairs lag their targets by 5 cm). Horizontal help cannot lift a body.
     pub root_max_horizontal: f32,
     /// Root assist: largest upward force as a fraction of body weight (default 0.7). Below 1, so
     /// the assist can never hold a body in the air: gravity and contacts decide the height.
     pub root_max_up: f32,
     /// Root assist: largest downward force as a fraction of body weight (default 0.3).
     pub root_max_down: f32,
+    /// Part assist: share of the horizontal assist that pulls every part toward its own target
+    /// position (1) instead of moving the whole body with the pelvis error (0; default 1). Per
+    /// part, planted target feet hold the simulated feet where they are planted.
+    pub part_assist: f32,
+    /// Output pose from the simulated part positions (true, default): the local rotations are
+    /// solved by IK from where the parts are (keeping the simulated twist), so planted simulated
+    /// feet stay planted in the output. False: the simulated local rotations as they are (their
+    /// forward kinematics accumulates the joints' small separations along each chain).
+    pub output_from_positions: bool,
+    /// Per-clip mapping only ([`crate::tracker::map_clip`]): standard deviation, in frames, of
+    /// the zero-phase Gaussian smoothing applied to the simulated root and local rotations
+    /// before the corrected clip is built (default 1.0; 0 disables). It removes the solver's
+    /// contact chatter (feet buzzing by millimetres per frame); per-tick output is never smoothed.
+    pub clip_smoothing_frames: f32,
     /// Root assist: orientation stiffness, 1/s² (angular acceleration per radian applied with
     /// the whole body's rotational inertia about the pelvis; default 120).
     pub root_rot_kp: f32,
@@ -97,7 +114,7 @@ impl Default for TrackerConfig {
         gains[PELVIS] = g(0.0, 0.0);
         TrackerConfig {
             physics_hz: 60.0,
-            solver_iterations: 4,
+            solver_iterations: 8,
             armature: 0.05,
             gravity: 9.81,
             body_mass: 70.0,
@@ -106,11 +123,14 @@ impl Default for TrackerConfig {
             gains,
             gain_scale: 1.0,
             velocity_feedforward: true,
-            root_kp: 60.0,
-            root_kd: 14.0,
-            root_max_horizontal: 0.6,
+            root_kp: 200.0,
+            root_kd: 30.0,
+            root_max_horizontal: 1.5,
             root_max_up: 0.7,
             root_max_down: 0.3,
+            part_assist: 1.0,
+            clip_smoothing_frames: 1.0,
+            output_from_positions: true,
             root_rot_kp: 120.0,
             root_rot_kd: 20.0,
             root_max_torque: 400.0,
@@ -156,6 +176,8 @@ impl TrackerConfig {
         pos("root_max_horizontal", self.root_max_horizontal, 0.0, 100.0)?;
         pos("root_max_up", self.root_max_up, 0.0, 0.999)?;
         pos("root_max_down", self.root_max_down, 0.0, 100.0)?;
+        pos("part_assist", self.part_assist, 0.0, 1.0)?;
+        pos("clip_smoothing_frames", self.clip_smoothing_frames, 0.0, 30.0)?;
         pos("root_rot_kp", self.root_rot_kp, 0.0, 1e5)?;
         pos("root_rot_kd", self.root_rot_kd, 0.0, 1e4)?;
         pos("root_max_torque", self.root_max_torque, 0.0, 1e6)?;

@@ -141,6 +141,9 @@ pub fn map_clip(model: &BodyModel, cfg: &TrackerConfig, clip: &Clip) -> Result<(
             affected[p * nf + f] = s.failed || s.recovering;
         }
     }
+    for track in &mut tracks {
+        smooth_track(track, nf, cfg.clip_smoothing_frames);
+    }
     let wall = t0.elapsed().as_secs_f32();
     let mut out = Clip::from_rotations(model.skeleton(), fps, &tracks)?;
     out.text = clip.text.clone();
@@ -208,6 +211,41 @@ pub fn map_clip(model: &BodyModel, cfg: &TrackerConfig, clip: &Clip) -> Result<(
     Ok((out, report))
 }
 
+/// Zero-phase Gaussian smoothing (standard deviation `sigma` frames) of a rotation track's root
+/// positions and local rotations (sign-aligned normalized quaternion averages).
+fn smooth_track(track: &mut RotationTrack, nf: usize, sigma: f32) {
+    if sigma <= 0.0 || nf < 3 {
+        return;
+    }
+    let radius = (3.0 * sigma).ceil() as usize;
+    let w: Vec<f32> = (0..=radius).map(|k| (-0.5 * (k as f32 / sigma).powi(2)).exp()).collect();
+    let root = track.root.clone();
+    let local = track.local.clone();
+    for f in 0..nf {
+        let lo = f.saturating_sub(radius);
+        let hi = (f + radius).min(nf - 1);
+        let mut acc = glam::Vec3::ZERO;
+        let mut ws = 0.0;
+        for g in lo..=hi {
+            let wg = w[g.abs_diff(f)];
+            acc += root[g] * wg;
+            ws += wg;
+        }
+        track.root[f] = acc / ws;
+        for j in 0..NUM_BODY_JOINTS {
+            let c = local[f * NUM_BODY_JOINTS + j];
+            let mut q = glam::Vec4::ZERO;
+            for g in lo..=hi {
+                let x = local[g * NUM_BODY_JOINTS + j];
+                let x = if x.dot(c) < 0.0 { -x } else { x };
+                q += glam::Vec4::from(x) * w[g.abs_diff(f)];
+            }
+            let q = Quat::from_vec4(q);
+            track.local[f * NUM_BODY_JOINTS + j] = if q.length_squared() > 1e-12 { q.normalize() } else { c };
+        }
+    }
+}
+
 /// Map many clips in parallel (one clip per rayon task; each clip itself runs on one thread).
 pub fn map_clips(model: &BodyModel, cfg: &TrackerConfig, clips: &[Clip]) -> Vec<Result<(Clip, MapReport)>> {
     clips.par_iter().map(|c| map_clip(model, cfg, c)).collect()
@@ -224,7 +262,7 @@ mod tests {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/cmu/");
         let pairs = [("20", "21", "02"), ("20", "21", "08"), ("20", "21", "11"), ("22", "23", "04"), ("22", "23", "08"), ("22", "23", "12"), ("22", "23", "16"), ("22", "23", "25")];
         let mut cfg = TrackerConfig::default();
-        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, _ => panic!("{k}") } } }
+        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, "ff" => cfg.velocity_feedforward = x > 0.5, "ff0" => cfg.foot_friction = x, "fr" => cfg.friction = x, "pa" => cfg.part_assist = x, "op" => cfg.output_from_positions = x > 0.5, "sm" => cfg.clip_smoothing_frames = x, _ => panic!("{k}") } } }
         let model = BodyModel::standard(&cfg).unwrap();
         let only = std::env::var("PI_ONLY").ok();
         for (a, b, t) in pairs {
@@ -239,6 +277,25 @@ mod tests {
                 for j in 0..22 { el += ((o.position(p, f, j) - o.root(p, f)) - (clip.position(p, f, j) - clip.root(p, f))).length() as f64 / 22.0; }
             }}
             let n = (2 * clip.frames()) as f64;
+            let mut ang = [0.0f64; 22];
+            for p in 0..2 { for f in 0..clip.frames() { for j in 0..22 {
+                ang[j] += o.local_rotation(p, f, j).angle_between(clip.local_rotation(p, f, j)).to_degrees() as f64 / n;
+            }}}
+            for (name, c) in [("in", &clip), ("out", &o)] {
+                let (mut sa, mut sv, mut mx) = (0.0f64, 0.0f64, 0.0f32);
+                let nf = c.frames();
+                let mut acc = vec![0.0f32; nf];
+                for p in 0..2 { for t in 2..nf {
+                    let mut a = (c.root(p, t) - 2.0 * c.root(p, t - 1) + c.root(p, t - 2)) * 900.0; a.y = a.y.max(0.0); acc[t] = a.length(); mx = mx.max(acc[t]);
+                }}
+                for p in 0..2 { for t in 2..nf {
+                    let h = |j: usize| { let d = c.position(p, t, j) - c.position(p, t - 1, j); (d.x * d.x + d.z * d.z).sqrt() };
+                    let v = (h(7).min(h(10))).min(h(8).min(h(11)));
+                    sa += (acc[t] / mx) as f64; sv += v as f64;
+                }}
+                eprintln!("  pfc parts {name}: mean acc/max {:.3} max {:.1} mean min-foot {:.4}", sa / (2 * nf) as f64, mx, sv / (2 * nf) as f64);
+            }
+            eprintln!("  angle err deg: {}", ang.iter().map(|a| format!("{a:.1}")).collect::<Vec<_>>().join(" "));
             eprintln!("  root err {:.1} mm (dy {:.1}), local err {:.1} mm", er / n * 1e3, ey / n * 1e3, el / n * 1e3);
             let (x, y) = (&r.before, &r.after);
             eprintln!(

@@ -26,7 +26,7 @@ pub const MAX_COORDINATE: f32 = 1.0e4;
 /// Floats per rigid body in a state snapshot (position 3, rotation 4, linear and angular velocity 3+3).
 const BODY_STATE_FLOATS: usize = 13;
 /// Floats of controller state per agent in a snapshot.
-const CTRL_FLOATS: usize = 3 + 96 + 3 + 96 + 1 + 96 + 1 + 3 + 96 + 3 + 96 + 1 + 1;
+const CTRL_FLOATS: usize = 3 + 96 + 3 + 96 + 1 + 96 + 1 + 3 + 96 + 3 + 96 + 1 + 1 + 72 + 72;
 
 /// Targets of one tick for every agent, in caller-owned flat buffers (agent-major).
 #[derive(Clone, Copy, Debug)]
@@ -110,6 +110,9 @@ pub struct AgentStatus {
 #[derive(Clone, Copy, Debug)]
 struct Ctrl {
     tgt_root: Vec3,
+    /// Target joint positions of this tick and the previous one (FK of the targets).
+    tgt_pos: [Vec3; NUM_JOINTS],
+    prev_pos: [Vec3; NUM_JOINTS],
     tgt_local: [Quat; NUM_JOINTS],
     prev_root: Vec3,
     prev_local: [Quat; NUM_JOINTS],
@@ -266,8 +269,13 @@ impl World {
                 root: Vec3::new(2.0 * a as f32, sk.rest_root_height, 0.0),
                 ..AgentPose::standing(model)
             };
+            let mut rest = [Vec3::ZERO; NUM_JOINTS];
+            kinematics::forward(sk, pose.root, &pose.local, &mut rest, None);
             let ctrl = Ctrl {
                 tgt_root: pose.root,
+                tgt_pos: rest,
+                prev_pos: rest,
+
                 tgt_local: pose.local,
                 prev_root: pose.root,
                 prev_local: pose.local,
@@ -346,7 +354,12 @@ impl World {
         }
         let pose = AgentPose { local, ..*pose };
         self.place(agent, &pose);
+        let mut tp = [Vec3::ZERO; NUM_JOINTS];
+        kinematics::forward(self.model.skeleton(), pose.root, &pose.local, &mut tp, None);
         let c = &mut self.agents[agent].ctrl;
+        c.tgt_pos = tp;
+        c.prev_pos = tp;
+
         c.tgt_root = pose.root;
         c.tgt_local = pose.local;
         c.prev_root = pose.root;
@@ -475,8 +488,10 @@ impl World {
         self.stage_targets(targets)?;
         // Commit the staged targets.
         let position_mode = matches!(targets, Targets::Positions { .. });
+        let sk = self.model.skeleton();
         for ag in &mut self.agents {
             let c = &mut ag.ctrl;
+            let had_prev = c.has_prev;
             if c.has_prev {
                 c.prev_root = c.tgt_root;
                 c.prev_local = c.tgt_local;
@@ -487,6 +502,11 @@ impl World {
             }
             c.tgt_root = ag.new_root;
             c.tgt_local = ag.new_local;
+            c.prev_pos = c.tgt_pos;
+            kinematics::forward(sk, c.tgt_root, &c.tgt_local, &mut c.tgt_pos, None);
+            if !had_prev {
+                c.prev_pos = c.tgt_pos;
+            }
             if position_mode {
                 c.ik_global = ag.new_ik_global;
                 c.ik_has_prev = true;
@@ -574,14 +594,35 @@ impl World {
         if alpha.length() > max_alpha {
             alpha *= max_alpha / alpha.length();
         }
-        let lin_acc = f / mass;
+        // Horizontal: a share `part_assist` pulls each part toward its own target position, the
+        // rest moves the whole body with the pelvis error; the total is capped like the root's.
+        let share = cfg.part_assist;
+        let root_h = Vec3::new(f.x, 0.0, f.z) / mass;
+        let mut part_acc = [Vec3::ZERO; NUM_JOINTS];
+        let mut total_h = Vec3::ZERO;
+        for (j, part) in self.model.parts().iter().enumerate() {
+            let Some(b) = self.bodies.get(ag.bodies[j]) else { continue };
+            let tp = c.prev_pos[j].lerp(c.tgt_pos[j], t);
+            let tv = (c.tgt_pos[j] - c.prev_pos[j]) / dt;
+            let mut a = (tp - b.translation()) * cfg.root_kp + (tv - b.linvel()) * cfg.root_kd;
+            a.y = 0.0;
+            let a = root_h * (1.0 - share) + a * share;
+            part_acc[j] = a;
+            total_h += a * part.mass;
+        }
+        let scale = if total_h.length() > max_h { max_h / total_h.length() } else { 1.0 };
+        let lin_y = Vec3::Y * (f.y / mass);
+        let mut applied_h = Vec3::ZERO;
         for (j, part) in self.model.parts().iter().enumerate() {
             if let Some(b) = self.bodies.get_mut(ag.bodies[j]) {
                 let arm = b.translation() - p;
                 b.reset_forces(false);
-                b.add_force((lin_acc + alpha.cross(arm)) * part.mass, false);
+                let a = part_acc[j] * scale;
+                applied_h += a * part.mass;
+                b.add_force((lin_y + a + alpha.cross(arm)) * part.mass, false);
             }
         }
+        let f = Vec3::new(applied_h.x, f.y, applied_h.z);
         let st = &mut ag.status;
         st.assist_force_fraction = f.length() / weight;
         st.assist_up_fraction = f.y.max(0.0) / weight;
@@ -614,6 +655,28 @@ impl World {
                 None => sim_global[j],
                 Some(p) => (sim_global[p].inverse() * sim_global[j]).normalize(),
             };
+        }
+        if self.cfg.output_from_positions {
+            let mut body_pos = [Vec3::ZERO; NUM_JOINTS];
+            for (j, bp) in body_pos.iter_mut().enumerate() {
+                if let Some(b) = self.bodies.get(ag.bodies[j]) {
+                    *bp = b.translation();
+                }
+            }
+            let mut ik_local = [Quat::IDENTITY; NUM_JOINTS];
+            let mut ik_global = [Quat::IDENTITY; NUM_JOINTS];
+            kinematics::inverse_frame_into(sk, &body_pos, Some(&sim_global), &mut ik_local, &mut ik_global);
+            for j in 0..NUM_JOINTS {
+                if sk.children(j).next().is_none() {
+                    // A leaf: no child position fixes it, so keep the simulated rotation.
+                    let pg = sk.parent(j).map(|p| ik_global[p]).unwrap_or(Quat::IDENTITY);
+                    ik_local[j] = (pg.inverse() * sim_global[j]).normalize();
+                }
+            }
+            if ik_local.iter().all(|q| q.is_finite()) && body_pos[0].is_finite() {
+                sim_local = ik_local;
+                sim_root = body_pos[0];
+            }
         }
         let mut sim_pos = [Vec3::ZERO; NUM_JOINTS];
         kinematics::forward(sk, sim_root, &sim_local, &mut sim_pos, None);
@@ -829,5 +892,8 @@ fn ctrl_io(c: &mut Ctrl, buf: &mut [f32], write: bool) {
     let mut f = c.failures as f32;
     s1(&mut f, buf, &mut i);
     c.failures = f.max(0.0) as u32;
+    for v in c.tgt_pos.iter_mut().chain(c.prev_pos.iter_mut()) {
+        v3(v, buf, &mut i);
+    }
     debug_assert_eq!(i, CTRL_FLOATS);
 }
