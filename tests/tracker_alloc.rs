@@ -61,10 +61,14 @@ fn targets(t: f32, n: usize, root: &mut [f32], local: &mut [f32], joints: &mut [
     }
 }
 
-// KNOWN FAILURE (ignored so `cargo test` stays green): ~15 allocations per tick remain. rapier
-// 0.36's step `mem::take`s `ImpulseJointSet::island_events`, which is refilled whenever a joint is
-// touched through `get_mut` — and the tracker updates every joint frame each tick. Run with
-// `cargo test --release --test tracker_alloc -- --ignored` (PI_ALLOC_TRACE=1 prints the sites).
+// KNOWN FAILURE (ignored so `cargo test` stays green): ~23 allocations per tick remain (9351 in
+// 400 ticks, default config), all inside rapier 0.36 — none in PhysiInter's code (the C ABI adds
+// none either: tests/ffi_tracker_alloc.rs). Sources, measured with PI_ALLOC_TRACE=1: the step
+// `mem::take`s `ImpulseJointSet::island_events` and the rigid-body modified list, which the
+// tracker refills every tick by updating joint frames and part forces; patching both in a vendored
+// rapier cut the count to 5341, the rest are parry contact manifolds allocated by the narrow phase
+// (`process_pair`) whenever contact pairs appear. A fix belongs upstream (or a multibody rewrite).
+// Run with `cargo test --release --test tracker_alloc -- --ignored`.
 #[test]
 #[ignore]
 fn per_tick_path_does_not_allocate() {
