@@ -83,6 +83,59 @@ pub(crate) fn synthetic_targets(model: &BodyModel, agents: usize, t: f32, root: 
     }
 }
 
+/// Per-tick timings of `n` agents on the synthetic interaction at 60 Hz ticks.
+pub(crate) struct TickStats {
+    /// Milliseconds per tick, in tick order (after warm-up).
+    pub times: Vec<f64>,
+    /// Largest mean joint error of any agent, m.
+    pub max_err: f32,
+    /// Sum of the agents' mean joint errors over the ticks, m.
+    pub sum_err: f64,
+    /// Failures over the ticks.
+    pub failures: usize,
+}
+
+impl TickStats {
+    /// The `p` quantile (0..1) of the tick times, ms.
+    pub fn quantile(&self, p: f64) -> f64 {
+        let mut sorted = self.times.clone();
+        sorted.sort_by(|x, y| x.total_cmp(y));
+        sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+    }
+}
+
+/// Run `ticks` 60 Hz ticks of `n` agents (after 120 warm-up ticks), timing each.
+pub(crate) fn tick_stats(cfg: &TrackerConfig, n: usize, ticks: usize) -> Result<TickStats> {
+    let model = BodyModel::standard(cfg)?;
+    let mut world = World::new(&model, cfg, n)?;
+    let mut root = vec![0.0; 3 * n];
+    let mut local = vec![0.0; ROTATION_FLOATS * n];
+    let mut pos = vec![0.0; POSITION_FLOATS * n];
+    let mut out_local = vec![0.0; ROTATION_FLOATS * n];
+    let mut vel = vec![0.0; 3 * n];
+    let dt = 1.0 / 60.0;
+    let warm = 120;
+    let mut st = TickStats { times: Vec::with_capacity(ticks), max_err: 0.0, sum_err: 0.0, failures: 0 };
+    for tick in 0..warm + ticks.max(1) {
+        synthetic_targets(&model, n, tick as f32 * dt, &mut root, &mut local);
+        let targets = Targets::Rotations { root: &root, local: &local };
+        let mut out = PoseOut { positions: &mut pos, local: &mut out_local, root_velocity: &mut vel };
+        let t0 = Instant::now();
+        world.step(&targets, dt, &mut out)?;
+        let el = t0.elapsed().as_secs_f64() * 1e3;
+        if tick >= warm {
+            st.times.push(el);
+            for ag in 0..n {
+                let s = world.status(ag)?;
+                st.max_err = st.max_err.max(s.mean_error_m);
+                st.sum_err += s.mean_error_m as f64;
+                st.failures += s.failed as usize;
+            }
+        }
+    }
+    Ok(st)
+}
+
 fn tracker(a: TrackerArgs) -> Result<()> {
     let mut cfg = TrackerConfig::default();
     if let Some(i) = a.iterations {
@@ -91,42 +144,13 @@ fn tracker(a: TrackerArgs) -> Result<()> {
     if let Some(hz) = a.physics_hz {
         cfg.physics_hz = hz;
     }
-    let model = BodyModel::standard(&cfg)?;
     let n = a.agents;
-    let mut world = World::new(&model, &cfg, n)?;
-    let mut root = vec![0.0; 3 * n];
-    let mut local = vec![0.0; ROTATION_FLOATS * n];
-    let mut pos = vec![0.0; POSITION_FLOATS * n];
-    let mut out_local = vec![0.0; ROTATION_FLOATS * n];
-    let mut vel = vec![0.0; 3 * n];
-    let dt = 1.0 / 60.0;
-    let warm = 120;
-    let mut times = Vec::with_capacity(a.ticks);
-    let mut max_err = 0.0f32;
-    let mut sum_err = 0.0f64;
-    let mut failures = 0;
-    for tick in 0..warm + a.ticks {
-        synthetic_targets(&model, n, tick as f32 * dt, &mut root, &mut local);
-        let targets = Targets::Rotations { root: &root, local: &local };
-        let mut out = PoseOut { positions: &mut pos, local: &mut out_local, root_velocity: &mut vel };
-        let t0 = Instant::now();
-        world.step(&targets, dt, &mut out)?;
-        let el = t0.elapsed().as_secs_f64() * 1e3;
-        if tick >= warm {
-            times.push(el);
-            for ag in 0..n {
-                let s = world.status(ag)?;
-                max_err = max_err.max(s.mean_error_m);
-                sum_err += s.mean_error_m as f64;
-                failures += s.failed as usize;
-            }
-        }
-    }
+    let st = tick_stats(&cfg, n, a.ticks)?;
+    let (times, max_err, sum_err, failures) = (&st.times, st.max_err, st.sum_err, st.failures);
     let mut sorted = times.clone();
     sorted.sort_by(|x, y| x.total_cmp(y));
-    let q = |p: f64| sorted[((sorted.len() - 1) as f64 * p).round() as usize];
-    let median = q(0.5);
-    let p99 = q(0.99);
+    let median = st.quantile(0.5);
+    let p99 = st.quantile(0.99);
     let mean = times.iter().sum::<f64>() / times.len() as f64;
     let mean_err_mm = sum_err / (a.ticks * n) as f64 * 1e3;
     if a.json {

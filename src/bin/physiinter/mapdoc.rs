@@ -166,6 +166,18 @@ pub fn write_doc(doc: &Path, data: &Path, fps: f32) -> Result<()> {
     verdict("Hand contacts kept within 8 cm (share of contact frames)", hf, if hf > 0.0 { hk / hf } else { 1.0 }, hf == 0.0 || hk / hf >= 0.95);
     let rt = clean_reports.iter().map(|r| r.realtime_factor).fold(f32::INFINITY, f32::min);
     verdict("Per clip ≥ 100× real time (slowest clip, while clips run in parallel)", 0.0, rt, rt >= 100.0);
+    // Speed: per-tick cost of 1..4 agents (default vs the previous 4-iteration setting, same
+    // run) and one clip mapped on one thread with nothing else running.
+    let _ = writeln!(md, "\n## Speed (this machine, one thread)\n\nPer 60 Hz tick on the synthetic interaction of `physiinter bench tracker` (1200 ticks after warm-up), default settings vs the previous default of 4 solver iterations measured in the same run:\n\n| agents | median ms (default) | p99 ms (default) | median ms (4 iterations) | ratio |\n|---|---|---|---|---|");
+    for n in 1..=4 {
+        let d = crate::bench::tick_stats(&cfg, n, 1200)?;
+        let base_cfg = TrackerConfig { solver_iterations: 4, ..cfg.clone() };
+        let b = crate::bench::tick_stats(&base_cfg, n, 1200)?;
+        let (dm, bm) = (d.quantile(0.5), b.quantile(0.5));
+        let _ = writeln!(md, "| {n} | {dm:.3} | {:.3} | {bm:.3} | {:.2}× |", d.quantile(0.99), dm / bm);
+    }
+    let solo = physiinter::tracker::map_clip(&model, &cfg, &clean[1])?.1;
+    let _ = writeln!(md, "\nPer clip, one clip alone on one thread: 20/21_08 ({:.1} s) maps at {:.0}× real time (simulation loop; the table above ran clips in parallel on all cores).", clean[1].duration(), solo.realtime_factor);
     // Filmstrip of the stumble pair before and after.
     let dir = doc.parent().unwrap_or(Path::new("."));
     let img_dir = dir.join("physical-mapping");
