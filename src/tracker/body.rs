@@ -98,6 +98,10 @@ pub struct BodyModel {
     root_inertia: f32,
 }
 
+/// Heel sphere drop below the ankle and toe sphere radius of the metrics' body (metres).
+const HEEL_DROP: f32 = 0.045;
+const TOE_RADIUS: f32 = 0.020;
+
 fn capsule_along(o: Vec3, t0: f32, t1: f32, radius: f32) -> PartShape {
     PartShape::Capsule { a: o * t0, b: o * t1, radius }
 }
@@ -124,22 +128,18 @@ impl BodyModel {
                 LEFT_HIP | RIGHT_HIP => capsule_along(o(j + 3), 0.12, 0.88, 0.062),
                 LEFT_KNEE | RIGHT_KNEE => capsule_along(o(j + 3), 0.08, 0.86, 0.054),
                 LEFT_ANKLE | RIGHT_ANKLE => {
-                    // Heel to the ball of the foot, sole on the ground in the rest pose.
-                    let z0 = -0.055;
-                    let z1 = toe_dz - 0.03;
-                    let hy = 0.5 * (ankle_h - 0.0);
-                    PartShape::Cuboid {
-                        center: Vec3::new(0.0, -ankle_h + hy, 0.5 * (z0 + z1)),
-                        half: Vec3::new(0.046, hy, 0.5 * (z1 - z0)),
+                    // The sole of the metrics' foot (metrics::body): from the heel sphere below
+                    // the ankle to the bottom of the mid-foot sphere, so the contact surface the
+                    // simulation stands on is the one Penetration and Float measure.
+                    let (heel_r, mid_r) = (0.022, 0.035);
+                    let mid = o(j + 3) * 0.5;
+                    PartShape::Capsule {
+                        a: Vec3::new(0.0, -HEEL_DROP, 0.0),
+                        b: mid - Vec3::Y * (mid_r - heel_r),
+                        radius: heel_r,
                     }
                 }
-                LEFT_FOOT | RIGHT_FOOT => {
-                    let hy = 0.5 * (toe_h + 0.015);
-                    PartShape::Cuboid {
-                        center: Vec3::new(0.0, -toe_h + hy, 0.01),
-                        half: Vec3::new(0.046, hy, 0.045),
-                    }
-                }
+                LEFT_FOOT | RIGHT_FOOT => PartShape::Ball { center: Vec3::ZERO, radius: TOE_RADIUS },
                 SPINE1 => capsule_along(o(SPINE2), 0.0, 1.0, 0.08),
                 SPINE2 => capsule_along(o(SPINE3), 0.0, 1.0, 0.09),
                 SPINE3 => capsule_along(o(NECK), 0.1, 0.55, 0.10),
@@ -164,10 +164,19 @@ impl BodyModel {
                 is_foot: matches!(j, LEFT_ANKLE | RIGHT_ANKLE | LEFT_FOOT | RIGHT_FOOT),
             })
             .collect();
-        let volume: f32 = parts.iter().map(|p| p.shape.volume()).sum();
+        // Mass by volume; the feet weigh what a foot-sized box would (their thin sole shapes
+        // would make them a fifth as heavy, and light feet chatter on the ground).
+        let mass_volume = |p: &BodyPart| -> f32 {
+            match p.joint {
+                LEFT_ANKLE | RIGHT_ANKLE => 0.092 * ankle_h * (toe_dz + 0.025),
+                LEFT_FOOT | RIGHT_FOOT => 0.092 * (toe_h + 0.015) * 0.09,
+                _ => p.shape.volume(),
+            }
+        };
+        let volume: f32 = parts.iter().map(mass_volume).sum();
         let density = mass / volume;
         for p in &mut parts {
-            p.mass = p.shape.volume() * density;
+            p.mass = mass_volume(p) * density;
         }
         let mut root_inertia = 0.0;
         for p in &parts {

@@ -74,6 +74,14 @@ pub struct TrackerConfig {
     /// before the corrected clip is built (default 1.0; 0 disables). It removes the solver's
     /// contact chatter (feet buzzing by millimetres per frame); per-tick output is never smoothed.
     pub clip_smoothing_frames: f32,
+    /// Height of the simulated ground's surface above y = 0, metres (default 0.003). Rapier's
+    /// soft contacts let a loaded body sink 2–3 mm into what it stands on; lifting the
+    /// simulated ground by that much leaves the output on the true ground instead of in it.
+    pub ground_lift: f32,
+    /// Stiffness of contacts with the ground, as the natural frequency of rapier's soft contact
+    /// constraint, Hz (default 600; rapier's own default of 60 lets landing feet sink 5 mm and
+    /// slide while sunk: on the CMU pairs Skate after mapping is 4× higher).
+    pub ground_contact_hz: f32,
     /// Root assist: orientation stiffness, 1/s² (angular acceleration per radian applied with
     /// the whole body's rotational inertia about the pelvis; default 120).
     pub root_rot_kp: f32,
@@ -129,6 +137,8 @@ impl Default for TrackerConfig {
             root_max_up: 0.7,
             root_max_down: 0.3,
             part_assist: 1.0,
+            ground_lift: 0.004,
+            ground_contact_hz: 600.0,
             clip_smoothing_frames: 1.0,
             output_from_positions: true,
             root_rot_kp: 120.0,
@@ -177,6 +187,8 @@ impl TrackerConfig {
         pos("root_max_up", self.root_max_up, 0.0, 0.999)?;
         pos("root_max_down", self.root_max_down, 0.0, 100.0)?;
         pos("part_assist", self.part_assist, 0.0, 1.0)?;
+        pos("ground_lift", self.ground_lift, -0.05, 0.05)?;
+        pos("ground_contact_hz", self.ground_contact_hz, 1.0, 1e5)?;
         pos("clip_smoothing_frames", self.clip_smoothing_frames, 0.0, 30.0)?;
         pos("root_rot_kp", self.root_rot_kp, 0.0, 1e5)?;
         pos("root_rot_kd", self.root_rot_kd, 0.0, 1e4)?;

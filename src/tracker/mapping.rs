@@ -262,7 +262,7 @@ mod tests {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/cmu/");
         let pairs = [("20", "21", "02"), ("20", "21", "08"), ("20", "21", "11"), ("22", "23", "04"), ("22", "23", "08"), ("22", "23", "12"), ("22", "23", "16"), ("22", "23", "25")];
         let mut cfg = TrackerConfig::default();
-        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, "ff" => cfg.velocity_feedforward = x > 0.5, "ff0" => cfg.foot_friction = x, "fr" => cfg.friction = x, "pa" => cfg.part_assist = x, "op" => cfg.output_from_positions = x > 0.5, "sm" => cfg.clip_smoothing_frames = x, _ => panic!("{k}") } } }
+        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, "ff" => cfg.velocity_feedforward = x > 0.5, "ff0" => cfg.foot_friction = x, "fr" => cfg.friction = x, "pa" => cfg.part_assist = x, "op" => cfg.output_from_positions = x > 0.5, "sm" => cfg.clip_smoothing_frames = x, "gl" => cfg.ground_lift = x, "ghz" => cfg.ground_contact_hz = x, _ => panic!("{k}") } } }
         let model = BodyModel::standard(&cfg).unwrap();
         let only = std::env::var("PI_ONLY").ok();
         for (a, b, t) in pairs {
@@ -294,6 +294,21 @@ mod tests {
                     sa += (acc[t] / mx) as f64; sv += v as f64;
                 }}
                 eprintln!("  pfc parts {name}: mean acc/max {:.3} max {:.1} mean min-foot {:.4}", sa / (2 * nf) as f64, mx, sv / (2 * nf) as f64);
+            }
+            {
+                let sk = model.skeleton();
+                let (mut d, mut n0, mut mlow, mut clow) = (0.0f64, 0usize, 0.0f64, 0.0f64);
+                for p in 0..o.persons() { for f in 0..o.frames() {
+                    let mut local = [Quat::IDENTITY; NUM_JOINTS];
+                    for j in 0..NUM_BODY_JOINTS { local[j] = o.local_rotation(p, f, j); }
+                    let mut pos = [glam::Vec3::ZERO; NUM_JOINTS];
+                    let mut g = [Quat::IDENTITY; NUM_JOINTS];
+                    crate::motion::kinematics::forward(sk, o.root(p, f), &local, &mut pos, Some(&mut g));
+                    let m = crate::metrics::body::lowest_surface(&crate::metrics::body::body_spheres(&pos));
+                    let c = model.lowest_point(&pos, &g);
+                    d += (m - c) as f64; mlow += m as f64; clow += c as f64; n0 += 1;
+                }}
+                eprintln!("  output: metric lowest {:.1} mm, collider lowest {:.1} mm, diff {:.1} mm", mlow / n0 as f64 * 1e3, clow / n0 as f64 * 1e3, d / n0 as f64 * 1e3);
             }
             eprintln!("  angle err deg: {}", ang.iter().map(|a| format!("{a:.1}")).collect::<Vec<_>>().join(" "));
             eprintln!("  root err {:.1} mm (dy {:.1}), local err {:.1} mm", er / n * 1e3, ey / n * 1e3, el / n * 1e3);

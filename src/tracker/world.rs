@@ -184,11 +184,12 @@ impl World {
         if agents == 0 || agents > MAX_AGENTS {
             return Err(Error::invalid(format!("agents must be in 1..={MAX_AGENTS}, got {agents}")));
         }
-        let params = IntegrationParameters {
+        let mut params = IntegrationParameters {
             dt: 1.0 / cfg.physics_hz,
             num_solver_iterations: cfg.solver_iterations,
             ..IntegrationParameters::default()
         };
+        params.static_contact_softness.natural_frequency = cfg.ground_contact_hz;
         let mut w = World {
             model: model.clone(),
             cfg: cfg.clone(),
@@ -208,7 +209,7 @@ impl World {
             time: 0.0,
         };
         let ground_group = Group::from_bits_truncate(1 << 31);
-        let ground = w.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, -1.0, 0.0)));
+        let ground = w.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, -1.0 + cfg.ground_lift, 0.0)));
         w.colliders.insert_with_parent(
             ColliderBuilder::cuboid(1000.0, 1.0, 1000.0)
                 .friction(cfg.friction)
@@ -381,7 +382,7 @@ impl World {
         let mut global = [Quat::IDENTITY; NUM_JOINTS];
         kinematics::forward(sk, pose.root, &pose.local, &mut pos, Some(&mut global));
         let low = self.model.lowest_point(&pos, &global);
-        let lift = (self.cfg.placement_clearance - low).max(0.0);
+        let lift = (self.cfg.placement_clearance + self.cfg.ground_lift - low).max(0.0);
         let a = &self.agents[agent];
         for j in 0..NUM_JOINTS {
             if let Some(b) = self.bodies.get_mut(a.bodies[j]) {
