@@ -48,12 +48,13 @@ pub struct TrackerConfig {
     pub velocity_feedforward: bool,
     /// Root assist: stiffness of the pull toward the target position, 1/s² (acceleration per
     /// metre of error, applied to the whole body mass or per part, see `part_assist`;
-    /// default 200).
+    /// default 300).
     pub root_kp: f32,
-    /// Root assist: damping toward the target velocity, 1/s (default 30).
+    /// Root assist: damping toward the target velocity, 1/s (default 35).
     pub root_kd: f32,
-    /// Root assist: largest total horizontal force as a fraction of body weight (default 1.5;
-    /// at 0.6 walking pairs lag their targets by 5 cm). Horizontal help cannot lift a body.
+    /// Root assist: largest total horizontal force (and largest vertical couple of the part
+    /// assist) as a fraction of body weight (default 3; at 0.6 walking pairs lag their targets
+    /// by 5 cm — the mean actually used is reported). Neither can lift a body.
     pub root_max_horizontal: f32,
     /// Root assist: largest upward force as a fraction of body weight (default 0.7). Below 1, so
     /// the assist can never hold a body in the air: gravity and contacts decide the height.
@@ -74,6 +75,10 @@ pub struct TrackerConfig {
     /// before the corrected clip is built (default 1.0; 0 disables). It removes the solver's
     /// contact chatter (feet buzzing by millimetres per frame); per-tick output is never smoothed.
     pub clip_smoothing_frames: f32,
+    /// Part assist, vertical: share of each part's vertical pull toward its target height that
+    /// is applied as a pure couple (the body-wide mean removed, so it straightens the posture but
+    /// cannot lift; total bounded like the horizontal assist; default 1).
+    pub part_vertical: f32,
     /// Height of the simulated ground's surface above y = 0, metres (default 0.003). Rapier's
     /// soft contacts let a loaded body sink 2–3 mm into what it stands on; lifting the
     /// simulated ground by that much leaves the output on the true ground instead of in it.
@@ -131,12 +136,13 @@ impl Default for TrackerConfig {
             gains,
             gain_scale: 1.0,
             velocity_feedforward: true,
-            root_kp: 200.0,
-            root_kd: 30.0,
-            root_max_horizontal: 1.5,
+            root_kp: 300.0,
+            root_kd: 35.0,
+            root_max_horizontal: 3.0,
             root_max_up: 0.7,
             root_max_down: 0.3,
             part_assist: 1.0,
+            part_vertical: 1.0,
             ground_lift: 0.004,
             ground_contact_hz: 600.0,
             clip_smoothing_frames: 1.0,
@@ -187,6 +193,7 @@ impl TrackerConfig {
         pos("root_max_up", self.root_max_up, 0.0, 0.999)?;
         pos("root_max_down", self.root_max_down, 0.0, 100.0)?;
         pos("part_assist", self.part_assist, 0.0, 1.0)?;
+        pos("part_vertical", self.part_vertical, 0.0, 1.0)?;
         pos("ground_lift", self.ground_lift, -0.05, 0.05)?;
         pos("ground_contact_hz", self.ground_contact_hz, 1.0, 1e5)?;
         pos("clip_smoothing_frames", self.clip_smoothing_frames, 0.0, 30.0)?;

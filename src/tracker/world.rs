@@ -600,16 +600,32 @@ impl World {
         let share = cfg.part_assist;
         let root_h = Vec3::new(f.x, 0.0, f.z) / mass;
         let mut part_acc = [Vec3::ZERO; NUM_JOINTS];
+        let mut part_y = [0.0f32; NUM_JOINTS];
+        let mut mean_y = 0.0f32;
         let mut total_h = Vec3::ZERO;
         for (j, part) in self.model.parts().iter().enumerate() {
             let Some(b) = self.bodies.get(ag.bodies[j]) else { continue };
             let tp = c.prev_pos[j].lerp(c.tgt_pos[j], t);
             let tv = (c.tgt_pos[j] - c.prev_pos[j]) / dt;
-            let mut a = (tp - b.translation()) * cfg.root_kp + (tv - b.linvel()) * cfg.root_kd;
-            a.y = 0.0;
-            let a = root_h * (1.0 - share) + a * share;
+            let a = (tp - b.translation()) * cfg.root_kp + (tv - b.linvel()) * cfg.root_kd;
+            part_y[j] = a.y * share * cfg.part_vertical;
+            mean_y += part_y[j] * part.mass;
+            let a = root_h * (1.0 - share) + Vec3::new(a.x, 0.0, a.z) * share;
             part_acc[j] = a;
             total_h += a * part.mass;
+        }
+        // Vertical per-part pulls are made a pure couple (their mass-weighted mean removed): they
+        // straighten the posture but cannot lift the body.
+        mean_y /= mass;
+        let mut couple = 0.0f32;
+        for (j, part) in self.model.parts().iter().enumerate() {
+            part_y[j] -= mean_y;
+            couple += part_y[j].abs() * part.mass;
+        }
+        let max_couple = cfg.root_max_horizontal * weight;
+        let ys = if couple > max_couple { max_couple / couple } else { 1.0 };
+        for (j, pa) in part_acc.iter_mut().enumerate() {
+            pa.y = part_y[j] * ys;
         }
         let scale = if total_h.length() > max_h { max_h / total_h.length() } else { 1.0 };
         let lin_y = Vec3::Y * (f.y / mass);
@@ -618,8 +634,8 @@ impl World {
             if let Some(b) = self.bodies.get_mut(ag.bodies[j]) {
                 let arm = b.translation() - p;
                 b.reset_forces(false);
-                let a = part_acc[j] * scale;
-                applied_h += a * part.mass;
+                let a = Vec3::new(part_acc[j].x * scale, part_acc[j].y, part_acc[j].z * scale);
+                applied_h += Vec3::new(a.x, 0.0, a.z) * part.mass;
                 b.add_force((lin_y + a + alpha.cross(arm)) * part.mass, false);
             }
         }
