@@ -75,13 +75,18 @@ pub struct TrackerConfig {
     /// before the corrected clip is built (default 1.0; 0 disables). It removes the solver's
     /// contact chatter (feet buzzing by millimetres per frame); per-tick output is never smoothed.
     pub clip_smoothing_frames: f32,
+    /// Multiplier of the horizontal part assist on the foot parts (ankle and toe; default 3): a
+    /// stiffer pull holds planted feet where the target plants them. On the CMU pairs, 1 leaves
+    /// PFC 50 % higher; above 4 the explicit force starts to chatter and Skate rises.
+    pub foot_assist_gain: f32,
     /// Part assist, vertical: share of each part's vertical pull toward its target height that
     /// is applied as a pure couple (the body-wide mean removed, so it straightens the posture but
     /// cannot lift; total bounded like the horizontal assist; default 1).
     pub part_vertical: f32,
-    /// Height of the simulated ground's surface above y = 0, metres (default 0.003). Rapier's
-    /// soft contacts let a loaded body sink 2–3 mm into what it stands on; lifting the
-    /// simulated ground by that much leaves the output on the true ground instead of in it.
+    /// Height of the simulated ground's surface above y = 0, metres (default 0.005). Rapier's
+    /// soft contacts let a loaded body sink a few millimetres into what it stands on (more on
+    /// landing); lifting the simulated ground by that much leaves the output on the true ground
+    /// instead of in it (CMU pairs: Penetration −98 %, Float on contact frames at most 10 mm).
     pub ground_lift: f32,
     /// Stiffness of contacts with the ground, as the natural frequency of rapier's soft contact
     /// constraint, Hz (default 600; rapier's own default of 60 lets landing feet sink 5 mm and
@@ -143,7 +148,8 @@ impl Default for TrackerConfig {
             root_max_down: 0.3,
             part_assist: 1.0,
             part_vertical: 1.0,
-            ground_lift: 0.004,
+            foot_assist_gain: 3.0,
+            ground_lift: 0.005,
             ground_contact_hz: 600.0,
             clip_smoothing_frames: 1.0,
             output_from_positions: true,
@@ -193,6 +199,7 @@ impl TrackerConfig {
         pos("root_max_up", self.root_max_up, 0.0, 0.999)?;
         pos("root_max_down", self.root_max_down, 0.0, 100.0)?;
         pos("part_assist", self.part_assist, 0.0, 1.0)?;
+        pos("foot_assist_gain", self.foot_assist_gain, 0.0, 100.0)?;
         pos("part_vertical", self.part_vertical, 0.0, 1.0)?;
         pos("ground_lift", self.ground_lift, -0.05, 0.05)?;
         pos("ground_contact_hz", self.ground_contact_hz, 1.0, 1e5)?;

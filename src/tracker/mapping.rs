@@ -262,7 +262,7 @@ mod tests {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/cmu/");
         let pairs = [("20", "21", "02"), ("20", "21", "08"), ("20", "21", "11"), ("22", "23", "04"), ("22", "23", "08"), ("22", "23", "12"), ("22", "23", "16"), ("22", "23", "25")];
         let mut cfg = TrackerConfig::default();
-        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, "ff" => cfg.velocity_feedforward = x > 0.5, "ff0" => cfg.foot_friction = x, "fr" => cfg.friction = x, "pa" => cfg.part_assist = x, "op" => cfg.output_from_positions = x > 0.5, "sm" => cfg.clip_smoothing_frames = x, "gl" => cfg.ground_lift = x, "ghz" => cfg.ground_contact_hz = x, "pv" => cfg.part_vertical = x, _ => panic!("{k}") } } }
+        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, "ff" => cfg.velocity_feedforward = x > 0.5, "ff0" => cfg.foot_friction = x, "fr" => cfg.friction = x, "pa" => cfg.part_assist = x, "op" => cfg.output_from_positions = x > 0.5, "sm" => cfg.clip_smoothing_frames = x, "gl" => cfg.ground_lift = x, "ghz" => cfg.ground_contact_hz = x, "pv" => cfg.part_vertical = x, "fag" => cfg.foot_assist_gain = x, _ => panic!("{k}") } } }
         let model = BodyModel::standard(&cfg).unwrap();
         let only = std::env::var("PI_ONLY").ok();
         for (a, b, t) in pairs {
@@ -309,6 +309,12 @@ mod tests {
                     d += (m - c) as f64; mlow += m as f64; clow += c as f64; n0 += 1;
                 }}
                 eprintln!("  output: metric lowest {:.1} mm, collider lowest {:.1} mm, diff {:.1} mm", mlow / n0 as f64 * 1e3, clow / n0 as f64 * 1e3, d / n0 as f64 * 1e3);
+            }
+            if std::env::var("PI_FEET").is_ok() {
+                for t in 1..clip.frames() {
+                    let h = |c: &Clip, j: usize| { let d = c.position(0, t, j) - c.position(0, t - 1, j); (d.x * d.x + d.z * d.z).sqrt() * 1e3 };
+                    eprintln!("    f{t}: in L {:5.1} R {:5.1} | out L {:5.1} R {:5.1} | out yL {:.3} yR {:.3}", h(&clip, 7), h(&clip, 8), h(&o, 7), h(&o, 8), o.position(0, t, 7).y, o.position(0, t, 8).y);
+                }
             }
             eprintln!("  angle err deg: {}", ang.iter().map(|a| format!("{a:.1}")).collect::<Vec<_>>().join(" "));
             eprintln!("  root err {:.1} mm (dy {:.1}), local err {:.1} mm", er / n * 1e3, ey / n * 1e3, el / n * 1e3);

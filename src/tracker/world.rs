@@ -610,7 +610,10 @@ impl World {
             let a = (tp - b.translation()) * cfg.root_kp + (tv - b.linvel()) * cfg.root_kd;
             part_y[j] = a.y * share * cfg.part_vertical;
             mean_y += part_y[j] * part.mass;
-            let a = root_h * (1.0 - share) + Vec3::new(a.x, 0.0, a.z) * share;
+            let mut a = root_h * (1.0 - share) + Vec3::new(a.x, 0.0, a.z) * share;
+            if part.is_foot {
+                a *= cfg.foot_assist_gain;
+            }
             part_acc[j] = a;
             total_h += a * part.mass;
         }
