@@ -79,6 +79,10 @@ pub struct TrackerConfig {
     /// stiffer pull holds planted feet where the target plants them. On the CMU pairs, 1 leaves
     /// PFC 50 % higher; above 4 the explicit force starts to chatter and Skate rises.
     pub foot_assist_gain: f32,
+    /// Contact margin, metres (default 0.01): a part within this distance of another person's
+    /// part gets no horizontal assist toward that person (contacts push instead of the assist
+    /// pulling the two into each other).
+    pub contact_margin: f32,
     /// Part assist, vertical: share of each part's vertical pull toward its target height that
     /// is applied as a pure couple (the body-wide mean removed, so it straightens the posture but
     /// cannot lift; total bounded like the horizontal assist; default 1).
@@ -92,6 +96,11 @@ pub struct TrackerConfig {
     /// constraint, Hz (default 600; rapier's own default of 60 lets landing feet sink 5 mm and
     /// slide while sunk: on the CMU pairs Skate after mapping is 4× higher).
     pub ground_contact_hz: f32,
+    /// Stiffness of contacts between people, Hz (rapier's soft-contact natural frequency;
+    /// default 80). At rapier's own 30 Hz the assist presses partners 5 cm into each other (a
+    /// pair shifted 25 cm into its partner keeps 900 cm³ of overlap, 300 cm³ at 80 Hz); above
+    /// 100 Hz hands in contact are pushed apart more often.
+    pub body_contact_hz: f32,
     /// Root assist: orientation stiffness, 1/s² (angular acceleration per radian applied with
     /// the whole body's rotational inertia about the pelvis; default 120).
     pub root_rot_kp: f32,
@@ -148,9 +157,11 @@ impl Default for TrackerConfig {
             root_max_down: 0.3,
             part_assist: 1.0,
             part_vertical: 1.0,
+            contact_margin: 0.01,
             foot_assist_gain: 3.0,
             ground_lift: 0.005,
             ground_contact_hz: 600.0,
+            body_contact_hz: 80.0,
             clip_smoothing_frames: 1.0,
             output_from_positions: true,
             root_rot_kp: 120.0,
@@ -200,9 +211,11 @@ impl TrackerConfig {
         pos("root_max_down", self.root_max_down, 0.0, 100.0)?;
         pos("part_assist", self.part_assist, 0.0, 1.0)?;
         pos("foot_assist_gain", self.foot_assist_gain, 0.0, 100.0)?;
+        pos("contact_margin", self.contact_margin, 0.0, 1.0)?;
         pos("part_vertical", self.part_vertical, 0.0, 1.0)?;
         pos("ground_lift", self.ground_lift, -0.05, 0.05)?;
         pos("ground_contact_hz", self.ground_contact_hz, 1.0, 1e5)?;
+        pos("body_contact_hz", self.body_contact_hz, 1.0, 1e5)?;
         pos("clip_smoothing_frames", self.clip_smoothing_frames, 0.0, 30.0)?;
         pos("root_rot_kp", self.root_rot_kp, 0.0, 1e5)?;
         pos("root_rot_kd", self.root_rot_kd, 0.0, 1e4)?;

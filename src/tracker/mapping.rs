@@ -310,12 +310,6 @@ mod tests {
                 }}
                 eprintln!("  output: metric lowest {:.1} mm, collider lowest {:.1} mm, diff {:.1} mm", mlow / n0 as f64 * 1e3, clow / n0 as f64 * 1e3, d / n0 as f64 * 1e3);
             }
-            if std::env::var("PI_FEET").is_ok() {
-                for t in 1..clip.frames() {
-                    let h = |c: &Clip, j: usize| { let d = c.position(0, t, j) - c.position(0, t - 1, j); (d.x * d.x + d.z * d.z).sqrt() * 1e3 };
-                    eprintln!("    f{t}: in L {:5.1} R {:5.1} | out L {:5.1} R {:5.1} | out yL {:.3} yR {:.3}", h(&clip, 7), h(&clip, 8), h(&o, 7), h(&o, 8), o.position(0, t, 7).y, o.position(0, t, 8).y);
-                }
-            }
             eprintln!("  angle err deg: {}", ang.iter().map(|a| format!("{a:.1}")).collect::<Vec<_>>().join(" "));
             eprintln!("  root err {:.1} mm (dy {:.1}), local err {:.1} mm", er / n * 1e3, ey / n * 1e3, el / n * 1e3);
             let (x, y) = (&r.before, &r.after);

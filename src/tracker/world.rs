@@ -155,6 +155,7 @@ pub struct World {
     soft_bodies: SoftBodySet,
     ccd: CCDSolver,
     agents: Vec<Agent>,
+    ground: RigidBodyHandle,
     time: f64,
 }
 
@@ -190,6 +191,7 @@ impl World {
             ..IntegrationParameters::default()
         };
         params.static_contact_softness.natural_frequency = cfg.ground_contact_hz;
+        params.contact_softness.natural_frequency = cfg.body_contact_hz;
         let mut w = World {
             model: model.clone(),
             cfg: cfg.clone(),
@@ -206,10 +208,12 @@ impl World {
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
             agents: Vec::with_capacity(agents),
+            ground: RigidBodyHandle::invalid(),
             time: 0.0,
         };
         let ground_group = Group::from_bits_truncate(1 << 31);
         let ground = w.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, -1.0 + cfg.ground_lift, 0.0)));
+        w.ground = ground;
         w.colliders.insert_with_parent(
             ColliderBuilder::cuboid(1000.0, 1.0, 1000.0)
                 .friction(cfg.friction)
@@ -613,6 +617,29 @@ impl World {
             let mut a = root_h * (1.0 - share) + Vec3::new(a.x, 0.0, a.z) * share;
             if part.is_foot {
                 a *= cfg.foot_assist_gain;
+            }
+            // The assist never pushes a part into another person: contacts between people
+            // decide there (the component into each touching partner part is removed).
+            for &ch in b.colliders() {
+                for pair in self.narrow_phase.contact_pairs_with(ch) {
+                    let PairContacts::Rigid(rc) = &pair.contacts else { continue };
+                    let other = if pair.collider1 == ch { pair.collider2 } else { pair.collider1 };
+                    let Some(oc) = self.colliders.get(other) else { continue };
+                    if oc.parent() == Some(self.ground) {
+                        continue;
+                    }
+                    for m in &rc.manifolds {
+                        if !m.points.iter().any(|pt| pt.dist < cfg.contact_margin) {
+                            continue;
+                        }
+                        let n_into = if pair.collider1 == ch { m.data.normal } else { -m.data.normal };
+                        let along = Vec3::new(a.x, 0.0, a.z).dot(Vec3::new(n_into.x, 0.0, n_into.z));
+                        let nh = Vec3::new(n_into.x, 0.0, n_into.z);
+                        if along > 0.0 && nh.length_squared() > 1e-6 {
+                            a -= nh * (along / nh.length_squared());
+                        }
+                    }
+                }
             }
             part_acc[j] = a;
             total_h += a * part.mass;
