@@ -1,6 +1,14 @@
 //! `World`: the mutable multi-agent simulation (rapier bodies, joints, ground) and its per-tick
-//! control loop — joint motors, the bounded root assist, failure detection and recovery — with
-//! caller-owned flat buffers and no heap allocation per tick.
+//! control loop — joint motors, the bounded assist, failure detection and recovery — with
+//! caller-owned flat buffers (no allocation in this crate's code per tick; rapier 0.36 still
+//! allocates internally, see tests/tracker_alloc.rs).
+//!
+//! The assist, per physics step: vertically, a pull of the whole body toward the target pelvis
+//! height with gravity compensation capped below body weight (`root_max_up` < 1: it cannot hold
+//! a body in the air); horizontally, each part pulled toward its own target position (feet 3×,
+//! nothing into a touching partner part), the total capped; per-part vertical pulls only as a
+//! zero-sum couple that straightens the posture; and a bounded pelvis orientation torque. The
+//! output pose is solved by IK from where the simulated parts are.
 
 use glam::{Quat, Vec3};
 use rapier3d::prelude::*;
@@ -280,7 +288,6 @@ impl World {
                 tgt_root: pose.root,
                 tgt_pos: rest,
                 prev_pos: rest,
-
                 tgt_local: pose.local,
                 prev_root: pose.root,
                 prev_local: pose.local,
@@ -364,7 +371,6 @@ impl World {
         let c = &mut self.agents[agent].ctrl;
         c.tgt_pos = tp;
         c.prev_pos = tp;
-
         c.tgt_root = pose.root;
         c.tgt_local = pose.local;
         c.prev_root = pose.root;
