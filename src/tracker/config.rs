@@ -72,8 +72,10 @@ pub struct TrackerConfig {
     pub output_from_positions: bool,
     /// Per-clip mapping only ([`crate::tracker::map_clip`]): standard deviation, in frames, of
     /// the zero-phase Gaussian smoothing applied to the simulated root and local rotations
-    /// before the corrected clip is built (default 1.0; 0 disables). It removes the solver's
-    /// contact chatter (feet buzzing by millimetres per frame); per-tick output is never smoothed.
+    /// before the corrected clip is built (default 0.6; 0 disables). It removes the solver's
+    /// contact chatter (CMU pairs: joint jerk −30 % against the input instead of +12 %
+    /// unsmoothed); wider kernels lower the feet into the ground at steps (σ = 1: Skate ×30).
+    /// Per-tick output is never smoothed.
     pub clip_smoothing_frames: f32,
     /// Multiplier of the horizontal part assist on the foot parts (ankle and toe; default 3): a
     /// stiffer pull holds planted feet where the target plants them. On the CMU pairs, 1 leaves
@@ -162,7 +164,7 @@ impl Default for TrackerConfig {
             ground_lift: 0.005,
             ground_contact_hz: 600.0,
             body_contact_hz: 80.0,
-            clip_smoothing_frames: 1.0,
+            clip_smoothing_frames: 0.6,
             output_from_positions: true,
             root_rot_kp: 120.0,
             root_rot_kd: 20.0,

@@ -163,7 +163,8 @@ pub fn write_doc(doc: &Path, data: &Path, fps: f32) -> Result<()> {
     let (jb, ja) = (sum(&|r| r.before.jerk), sum(&|r| r.after.jerk));
     verdict("Jerk after ≤ 1.2 × before (summed)", jb, ja, ja <= 1.2 * jb);
     let (hf, hk) = (sum(&|r| r.hand_contact_frames as f32), sum(&|r| r.hand_contact_kept * r.hand_contact_frames as f32));
-    verdict("Hand contacts kept within 8 cm (share of contact frames)", hf, if hf > 0.0 { hk / hf } else { 1.0 }, hf == 0.0 || hk / hf >= 0.95);
+    let hand_name = format!("Hand contacts kept within 8 cm (share of the input's {hf:.0} contact frames; ≥ 95 %)");
+    verdict(&hand_name, 1.0, if hf > 0.0 { hk / hf } else { 1.0 }, hf == 0.0 || hk / hf >= 0.95);
     let rt = clean_reports.iter().map(|r| r.realtime_factor).fold(f32::INFINITY, f32::min);
     verdict("Per clip ≥ 100× real time (slowest clip, while clips run in parallel)", 0.0, rt, rt >= 100.0);
     // Speed: per-tick cost of 1..4 agents (default vs the previous 4-iteration setting, same
