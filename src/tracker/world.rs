@@ -611,7 +611,9 @@ impl World {
         let root_h = Vec3::new(f.x, 0.0, f.z) / mass;
         let mut part_acc = [Vec3::ZERO; NUM_JOINTS];
         let mut part_y = [0.0f32; NUM_JOINTS];
+        let mut touching = [false; NUM_JOINTS];
         let mut mean_y = 0.0f32;
+        let mut free_mass = 0.0f32;
         let mut total_h = Vec3::ZERO;
         for (j, part) in self.model.parts().iter().enumerate() {
             let Some(b) = self.bodies.get(ag.bodies[j]) else { continue };
@@ -619,7 +621,6 @@ impl World {
             let tv = (c.tgt_pos[j] - c.prev_pos[j]) / dt;
             let a = (tp - b.translation()) * cfg.root_kp + (tv - b.linvel()) * cfg.root_kd;
             part_y[j] = a.y * share * cfg.part_vertical;
-            mean_y += part_y[j] * part.mass;
             let mut a = root_h * (1.0 - share) + Vec3::new(a.x, 0.0, a.z) * share;
             if part.is_foot {
                 a *= cfg.foot_assist_gain;
@@ -638,6 +639,7 @@ impl World {
                         if !m.points.iter().any(|pt| pt.dist < cfg.contact_margin) {
                             continue;
                         }
+                        touching[j] = true;
                         let n_into = if pair.collider1 == ch { m.data.normal } else { -m.data.normal };
                         let along = Vec3::new(a.x, 0.0, a.z).dot(Vec3::new(n_into.x, 0.0, n_into.z));
                         let nh = Vec3::new(n_into.x, 0.0, n_into.z);
@@ -649,13 +651,19 @@ impl World {
             }
             part_acc[j] = a;
             total_h += a * part.mass;
+            if !touching[j] {
+                mean_y += part_y[j] * part.mass;
+                free_mass += part.mass;
+            }
         }
-        // Vertical per-part pulls are made a pure couple (their mass-weighted mean removed): they
-        // straighten the posture but cannot lift the body.
-        mean_y /= mass;
+        // Vertical per-part pulls are made a pure couple over the parts not touching another
+        // person (their mass-weighted mean removed; touching parts get none, or a partner could
+        // take one end of the couple and turn it into lift): they straighten the posture but
+        // cannot lift the body.
+        mean_y /= free_mass.max(1e-6);
         let mut couple = 0.0f32;
         for (j, part) in self.model.parts().iter().enumerate() {
-            part_y[j] -= mean_y;
+            part_y[j] = if touching[j] { 0.0 } else { part_y[j] - mean_y };
             couple += part_y[j].abs() * part.mass;
         }
         let max_couple = cfg.root_max_horizontal * weight;
