@@ -429,3 +429,43 @@ pub unsafe fn options_in<T: Copy + Default>(ptr: *const T, name: &str) -> FfiRes
     }
     Ok(value)
 }
+
+/// Check a caller's size-versioned output struct before any work: `out` non-NULL and aligned,
+/// its first field (`u32 struct_size`) in 8..=65536. Returns that size. `type_name` names the
+/// struct in the message.
+///
+/// # Safety
+/// If non-NULL and aligned, `out` must be valid for reads of 4 bytes.
+pub unsafe fn sized_out_size<T>(out: *mut T, type_name: &str) -> FfiResult<usize> {
+    if out.is_null() {
+        return Err(FfiError::null("out"));
+    }
+    if !out.is_aligned() {
+        return Err(FfiError::invalid("argument `out` is misaligned"));
+    }
+    // SAFETY: non-NULL and aligned (checked); the first field is the caller's size.
+    let size = unsafe { (out as *const u32).read() } as usize;
+    if !(8..=65536).contains(&size) {
+        return Err(FfiError::new(
+            PHYSIINTER_INVALID_STRUCT_SIZE,
+            format!("`out->struct_size` is {size}; set it to sizeof({type_name})"),
+        ));
+    }
+    Ok(size)
+}
+
+/// Write `value` into the caller's size-versioned struct of `size` bytes (checked by
+/// [`sized_out_size`]): its first `min(size, sizeof(T))` bytes, with the size field set to that
+/// count by `set_size`. Call it last, after everything that can fail.
+///
+/// # Safety
+/// `out` must be valid for writes of `size` bytes; `T` must be `#[repr(C)]` plain data.
+pub unsafe fn sized_out_write<T: Copy>(out: *mut T, mut value: T, size: usize, set_size: impl FnOnce(&mut T, u32)) {
+    let n = size.min(std::mem::size_of::<T>());
+    set_size(&mut value, n as u32);
+    // SAFETY: the caller's struct is valid for `size >= n` bytes; `value` is plain data of
+    // size_of::<T>() >= n bytes.
+    unsafe {
+        std::ptr::copy_nonoverlapping(&value as *const T as *const u8, out as *mut u8, n);
+    }
+}

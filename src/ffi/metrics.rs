@@ -2,10 +2,10 @@
 //! struct (`physiinter_metrics`), and the tracking error between two clips. Conversion only; the
 //! work is done by `crate::metrics`.
 
-use super::boundary::{guard, FfiError, Out};
+use super::boundary::{guard, sized_out_size, sized_out_write, Out};
 use super::clip::physiinter_clip;
 use super::handle::ArcCastPtr;
-use super::status::{physiinter_status, PHYSIINTER_INVALID_STRUCT_SIZE};
+use super::status::physiinter_status;
 use crate::metrics::{compute, tracking_error_mm, ClipMetrics};
 
 /// Physical metrics of a clip (DESIGN.md §5), filled by `physiinter_clip_metrics`.
@@ -80,33 +80,10 @@ pub unsafe extern "C" fn physiinter_clip_metrics(
 ) -> physiinter_status {
     guard("physiinter_clip_metrics", || {
         let clip = unsafe { physiinter_clip::arc_ref(clip, "clip") }?;
-        if out.is_null() {
-            return Err(FfiError::null("out"));
-        }
-        if !out.is_aligned() {
-            return Err(FfiError::invalid("argument `out` is misaligned"));
-        }
-        // SAFETY: `out` is non-NULL and aligned (checked); its first field is the caller's size.
-        let size = unsafe { (out as *const u32).read() } as usize;
-        if !(8..=65536).contains(&size) {
-            return Err(FfiError::new(
-                PHYSIINTER_INVALID_STRUCT_SIZE,
-                format!("`out->struct_size` is {size}; set it to sizeof(physiinter_metrics)"),
-            ));
-        }
+        let size = unsafe { sized_out_size(out, "physiinter_metrics") }?;
         let m = compute(clip)?;
-        let mut value = physiinter_metrics::from(&m);
-        let n = size.min(std::mem::size_of::<physiinter_metrics>());
-        value.struct_size = n as u32;
-        // SAFETY: the caller's struct is valid for `size >= n` bytes; `value` is plain data of
-        // size_of::<physiinter_metrics>() >= n bytes. Written last, after everything that can fail.
-        unsafe {
-            std::ptr::copy_nonoverlapping(
-                &value as *const physiinter_metrics as *const u8,
-                out as *mut u8,
-                n,
-            );
-        }
+        // SAFETY: `out` was checked by `sized_out_size`; the caller's struct holds `size` bytes.
+        unsafe { sized_out_write(out, physiinter_metrics::from(&m), size, |v, n| v.struct_size = n) };
         Ok(())
     })
 }

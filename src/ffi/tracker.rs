@@ -4,11 +4,11 @@
 
 use glam::{Quat, Vec3};
 
-use super::boundary::{guard, guard_value, options_in, slice_in, FfiError, FfiResult, Out};
+use super::boundary::{guard, guard_value, options_in, sized_out_size, sized_out_write, slice_in, FfiError, FfiResult, Out};
 use super::clip::physiinter_clip;
 use super::generator::physiinter_report;
 use super::handle::{handle_tag, ArcCastPtr, BoxCastPtr, Castable, OwnershipArc, OwnershipBox};
-use super::status::{physiinter_status, PHYSIINTER_INVALID_STRUCT_SIZE};
+use super::status::physiinter_status;
 use crate::skeleton::NUM_JOINTS;
 use crate::tracker::{
     map_clip, AgentPose, AgentStatus, BodyModel, PoseOut, Targets, TrackerConfig, World, POSITION_FLOATS,
@@ -643,33 +643,10 @@ pub unsafe extern "C" fn physiinter_tracker_status(
 ) -> physiinter_status {
     guard("physiinter_tracker_status", || {
         let w = unsafe { physiinter_tracker::box_ref(tracker, "tracker") }?;
-        if out.is_null() {
-            return Err(FfiError::null("out"));
-        }
-        if !out.is_aligned() {
-            return Err(FfiError::invalid("argument `out` is misaligned"));
-        }
-        // SAFETY: non-NULL and aligned (checked); the first field is the caller's size.
-        let size = unsafe { (out as *const u32).read() } as usize;
-        if !(8..=65536).contains(&size) {
-            return Err(FfiError::new(
-                PHYSIINTER_INVALID_STRUCT_SIZE,
-                format!("`out->struct_size` is {size}; set it to sizeof(physiinter_agent_status)"),
-            ));
-        }
+        let size = unsafe { sized_out_size(out, "physiinter_agent_status") }?;
         let s = w.status(agent as usize)?;
-        let mut value = physiinter_agent_status::from(&s);
-        let n = size.min(std::mem::size_of::<physiinter_agent_status>());
-        value.struct_size = n as u32;
-        // SAFETY: the caller's struct is valid for `size >= n` bytes; `value` is plain data of
-        // at least `n` bytes. Written last.
-        unsafe {
-            std::ptr::copy_nonoverlapping(
-                &value as *const physiinter_agent_status as *const u8,
-                out as *mut u8,
-                n,
-            );
-        }
+        // SAFETY: `out` was checked by `sized_out_size`; the caller's struct holds `size` bytes.
+        unsafe { sized_out_write(out, physiinter_agent_status::from(&s), size, |v, n| v.struct_size = n) };
         Ok(())
     })
 }
