@@ -13,6 +13,7 @@ from typing import Callable, Optional, Sequence, Union
 import numpy as np
 
 from . import _native as N
+from ._handle import _Handle
 from .errors import PhysiInterError, StructSizeError, error_for
 
 PathLike = Union[str, os.PathLike]
@@ -100,15 +101,18 @@ def fill_output_struct(fn, handle, cls):
 # ---------------------------------------------------------------- clip
 
 
-class Clip:
+class Clip(_Handle):
     """A motion clip (persons x frames on the 24-joint standard skeleton), owned by the
-    library and read-only. Free it with `close()` or a `with` block (or let it be collected)."""
+    library and read-only. Free it with `close()` (idempotent) or a `with` block (or let it
+    be collected). `ptr` is the raw `const physiinter_clip *`."""
+
+    _free_fn = "clip_free"
+    _what = "clip"
 
     def __init__(self, _ptr):
         if not isinstance(_ptr, POINTER(N.physiinter_clip)) or not _ptr:
             raise TypeError("Clip is created by Clip.load_bvh, Generator.generate or map_clip")
-        self._ptr = _ptr
-        self._n = N.native()
+        super().__init__(_ptr)
 
     @classmethod
     def load_bvh(
@@ -134,13 +138,6 @@ class Clip:
         out = POINTER(N.physiinter_clip)()
         check(n.clip_load_bvh(arr, len(enc), byref(opts), byref(out)), "load_bvh")
         return cls(out)
-
-    @property
-    def ptr(self):
-        """The raw `const physiinter_clip *` (valid while this object is open)."""
-        if self._ptr is None:
-            raise ValueError("the clip is closed")
-        return self._ptr
 
     def _u32(self, fn) -> int:
         v = c_uint32(0)
@@ -217,24 +214,6 @@ class Clip:
         check(self._n.clip_tracking_error(self.ptr, other.ptr, byref(v)), "tracking_error")
         return float(v.value)
 
-    def close(self) -> None:
-        """Release the clip (idempotent)."""
-        if getattr(self, "_ptr", None) is not None:
-            self._n.clip_free(self._ptr)
-            self._ptr = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass
-
     def __repr__(self):
         if self._ptr is None:
             return "<physiinter.Clip closed>"
@@ -306,14 +285,18 @@ def _request(text, seconds, frames, seed, steps, guidance, physics, persons, rec
     return req, tb  # keep tb alive with req
 
 
-class Generator:
-    """A loaded model bundle. Thread-safe: several threads may generate on one generator."""
+class Generator(_Handle):
+    """A loaded model bundle. Thread-safe: several threads may generate on one generator.
+    `close()` releases it (idempotent; running jobs keep the model alive); `ptr` is the raw
+    `const physiinter_generator *`."""
+
+    _free_fn = "generator_free"
+    _what = "generator"
 
     def __init__(self, model_dir: Optional[PathLike] = None, *, ort_library: Optional[PathLike] = None,
                  threads: int = 0):
-        n = N.native()
-        self._n = n
-        self._ptr = None
+        super().__init__()
+        n = self._n
         cfg = N.physiinter_generator_config()
         check(n.generator_config_default(byref(cfg)))
         if not isinstance(threads, int) or isinstance(threads, bool) or threads < 0:
@@ -329,13 +312,6 @@ class Generator:
         out = POINTER(N.physiinter_generator)()
         check(n.generator_new(byref(cfg), byref(out)), "Generator")
         self._ptr = out
-
-    @property
-    def ptr(self):
-        """The raw `const physiinter_generator *`."""
-        if self._ptr is None:
-            raise ValueError("the generator is closed")
-        return self._ptr
 
     def generate(
         self,
@@ -408,38 +384,17 @@ class Generator:
         """The message of the most recent failed generation on this generator."""
         return _copy_string(self._n.generator_last_error, self.ptr)
 
-    def close(self) -> None:
-        """Release the generator (idempotent; running jobs keep the model alive)."""
-        if getattr(self, "_ptr", None) is not None:
-            self._n.generator_free(self._ptr)
-            self._ptr = None
 
-    def __enter__(self):
-        return self
+class Job(_Handle):
+    """A generation running on a library worker thread: poll, cancel, wait/take (any thread).
+    `close()` releases the job (cancels and waits for an unfinished one); `ptr` is the raw
+    `const physiinter_job *`."""
 
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass
-
-
-class Job:
-    """A generation running on a library worker thread: poll, cancel, wait/take (any thread)."""
+    _free_fn = "job_free"
+    _what = "job"
 
     def __init__(self, _ptr):
-        self._n = N.native()
-        self._ptr = _ptr
-
-    @property
-    def ptr(self):
-        """The raw `const physiinter_job *`."""
-        if self._ptr is None:
-            raise ValueError("the job is closed")
-        return self._ptr
+        super().__init__(_ptr)
 
     def poll(self) -> tuple:
         """(Progress, finished) without blocking."""
@@ -471,21 +426,3 @@ class Job:
     def wait(self, report: bool = False):
         """Block until finished (GIL released), then take the result."""
         return self._result(self._n.job_wait, report)
-
-    def close(self) -> None:
-        """Release the job (cancels and waits for an unfinished one)."""
-        if getattr(self, "_ptr", None) is not None:
-            self._n.job_free(self._ptr)
-            self._ptr = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass

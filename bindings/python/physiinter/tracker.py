@@ -14,6 +14,7 @@ from typing import Mapping, Optional, Tuple, Union
 import numpy as np
 
 from . import _native as N
+from ._handle import _Handle
 from .core import Clip, Report, check
 from .errors import StructSizeError
 
@@ -83,53 +84,35 @@ def _fp(a: np.ndarray):
     return a.ctypes.data_as(_FP)
 
 
-class BodyModel:
-    """The tracker's humanoid body model (shared, read-only, thread-safe)."""
+class BodyModel(_Handle):
+    """The tracker's humanoid body model (shared, read-only, thread-safe). `close()` releases
+    it (idempotent; trackers made from it keep working); `ptr` is the raw
+    `const physiinter_body_model *`."""
+
+    _free_fn = "body_model_free"
+    _what = "body model"
 
     def __init__(self, config: ConfigLike = None):
-        self._n = N.native()
-        self._ptr = None
+        super().__init__()
         c = _config(config)
         out = POINTER(N.physiinter_body_model)()
         check(self._n.body_model_new(_cfg_ptr(c), byref(out)), "BodyModel")
         self._ptr = out
 
-    @property
-    def ptr(self):
-        """The raw `const physiinter_body_model *`."""
-        if self._ptr is None:
-            raise ValueError("the body model is closed")
-        return self._ptr
 
-    def close(self) -> None:
-        """Release the model (idempotent; trackers made from it keep working)."""
-        if getattr(self, "_ptr", None) is not None:
-            self._n.body_model_free(self._ptr)
-            self._ptr = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass
-
-
-class Tracker:
+class Tracker(_Handle):
     """A simulated scene with `agents` humanoids (1..16) tracking per-tick targets.
 
     Owned: one call at a time (a call overlapping another on the same tracker from a second
     thread raises HandleBusyError). Every failed call raises the status's exception with the
-    library's message and leaves the tracker exactly as it was."""
+    library's message and leaves the tracker exactly as it was. `close()` releases it
+    (idempotent); `ptr` is the raw `physiinter_tracker *`."""
+
+    _free_fn = "tracker_free"
+    _what = "tracker"
 
     def __init__(self, agents: int = 2, *, model: Optional[BodyModel] = None, config: ConfigLike = None):
-        self._n = N.native()
-        self._ptr = None
+        super().__init__()
         if not isinstance(agents, int) or isinstance(agents, bool):
             raise TypeError(f"agents must be an int, not {type(agents).__name__}")
         if agents < 0 or agents > 0xFFFFFFFF:
@@ -147,13 +130,6 @@ class Tracker:
             if own_model:
                 m.close()
         self.agents = agents
-
-    @property
-    def ptr(self):
-        """The raw `physiinter_tracker *`."""
-        if self._ptr is None:
-            raise ValueError("the tracker is closed")
-        return self._ptr
 
     def reset(self, agent: int, root, local, root_velocity=None) -> None:
         """Place `agent`: `root` (3,) pelvis position, `local` (24, 4) local quaternions
@@ -220,24 +196,6 @@ class Tracker:
         out["failed"] = bool(out["failed"])
         out["recovering"] = bool(out["recovering"])
         return out
-
-    def close(self) -> None:
-        """Release the tracker (idempotent)."""
-        if getattr(self, "_ptr", None) is not None:
-            self._n.tracker_free(self._ptr)
-            self._ptr = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass
 
 
 def map_clip(clip: Clip, config: ConfigLike = None, *, model: Optional[BodyModel] = None) -> Tuple[Clip, dict]:
