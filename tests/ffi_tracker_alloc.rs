@@ -3,45 +3,15 @@
 //! `_status` with the same ticks run on a `World` directly (rapier's own per-step allocations,
 //! documented in tests/tracker_alloc.rs, are the same on both sides and cancel out).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+mod common;
 
+use common::counted;
 use physiinter::ffi::status::PHYSIINTER_OK;
 use physiinter::ffi::tracker::*;
 use physiinter::tracker::{BodyModel, PoseOut, Targets, TrackerConfig, World, POSITION_FLOATS, ROTATION_FLOATS};
 
-struct Counting;
-static COUNT: AtomicUsize = AtomicUsize::new(0);
-static ARMED: AtomicBool = AtomicBool::new(false);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    COUNT.store(0, Ordering::SeqCst);
-    ARMED.store(true, Ordering::SeqCst);
-    let r = f();
-    ARMED.store(false, Ordering::SeqCst);
-    (r, COUNT.load(Ordering::SeqCst))
-}
+static GLOBAL: common::Counting = common::Counting;
 
 /// Targets of tick `t` for `n` agents: rest pose with bending knees, 0.6 m apart.
 fn targets(t: usize, n: usize, h: f32, root: &mut [f32], local: &mut [f32]) {

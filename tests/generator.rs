@@ -3,41 +3,14 @@
 //! the library finds it: `$PHYSIINTER_ORT_LIB`, then `.ort/libonnxruntime.so` from
 //! `scripts/setup.sh`).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
+use common::{bundle_copy, bundle_dir, edit_manifest, replace};
 use physiinter::generator::{self, Generator, GeneratorConfig, Reconstruction, Request};
 use physiinter::{Clip, Error, Skeleton};
-
-/// The test bundle: `$PHYSIINTER_TEST_BUNDLE`, else exported once into cargo's test tmp dir.
-fn bundle_dir() -> PathBuf {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        if let Some(d) = std::env::var_os("PHYSIINTER_TEST_BUNDLE") {
-            return PathBuf::from(d);
-        }
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tiny-random-bundle");
-        if dir.join("manifest.json").is_file() {
-            return dir;
-        }
-        let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("tiny-random-{}", std::process::id()));
-        let out = std::process::Command::new("python3")
-            .args(["-m", "training.export", "--random", "--out"])
-            .arg(&tmp)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .expect("python3 must be installed (scripts/setup.sh)");
-        assert!(
-            out.status.success(),
-            "python3 -m training.export --random failed:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let _ = std::fs::rename(&tmp, &dir);
-        assert!(dir.join("manifest.json").is_file());
-        dir
-    })
-    .clone()
-}
 
 fn generator() -> Arc<Generator> {
     static GEN: OnceLock<Arc<Generator>> = OnceLock::new();
@@ -54,28 +27,6 @@ fn req(text: &str, frames: usize, seed: u64) -> Request {
 
 fn gen_ok(g: &Generator, r: &Request) -> (Clip, generator::Report) {
     g.generate(r, |_| true).unwrap_or_else(|e| panic!("generation failed: {e}"))
-}
-
-/// A folder whose files link to the test bundle's, so one file can be replaced.
-fn bundle_copy() -> tempfile::TempDir {
-    let t = tempfile::tempdir().unwrap();
-    for f in ["manifest.json", "denoiser.onnx", "text_encoder.onnx", "tokenizer.json"] {
-        std::os::unix::fs::symlink(bundle_dir().join(f), t.path().join(f)).unwrap();
-    }
-    t
-}
-
-fn replace(dir: &Path, file: &str, bytes: &[u8]) {
-    let p = dir.join(file);
-    std::fs::remove_file(&p).unwrap();
-    std::fs::write(&p, bytes).unwrap();
-}
-
-fn edit_manifest(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
-    let mut m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
-    f(&mut m);
-    replace(dir, "manifest.json", serde_json::to_string(&m).unwrap().as_bytes());
 }
 
 fn open(dir: &Path) -> physiinter::Result<Generator> {

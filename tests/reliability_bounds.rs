@@ -4,6 +4,7 @@
 //! big is allocated (the peak RSS of this test process stays within a few MiB of where it
 //! started; one of these allocations would be gigabytes or abort the process).
 
+mod common;
 mod reliability_common;
 
 use std::ffi::CString;

@@ -5,6 +5,7 @@
 //! a clear status / `Error`, no crash, and nothing of the caller's lost (the shared generator
 //! keeps working and gives the same clips; existing files are untouched).
 
+mod common;
 mod reliability_common;
 
 use std::ffi::{c_void, CString};

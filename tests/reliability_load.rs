@@ -3,6 +3,7 @@
 //! with random cancels (Rust API and C ABI) ends every job as finished-with-the-right-clip or
 //! cancelled, and leaves the generator usable.
 
+mod common;
 mod reliability_common;
 
 use std::sync::Arc;

@@ -2,6 +2,7 @@
 //! one clip per call would show as megabytes). The long run is `scripts/soak.sh` (more calls via
 //! `PHYSIINTER_SOAK_CALLS`, 20000 there); CI runs 1000 (about 10 s).
 
+mod common;
 mod reliability_common;
 
 use reliability_common::*;

@@ -5,6 +5,7 @@
 //! never returns a NaN and keeps RSS flat; and the output is bit-identical across runs (in this
 //! process and in a child process).
 
+mod common;
 mod reliability_common;
 
 use std::path::Path;
@@ -13,66 +14,13 @@ use std::sync::Arc;
 use glam::{Quat, Vec3};
 use physiinter::io::{load_bvh_clip, ImportOptions};
 use physiinter::skeleton::{NUM_BODY_JOINTS, NUM_JOINTS};
-use physiinter::tracker::{
-    BodyModel, PoseOut, Targets, TrackerConfig, World, POSITION_FLOATS, ROTATION_FLOATS,
-};
+use physiinter::tracker::{BodyModel, TrackerConfig, World};
 use physiinter::{Clip, Error};
 use physiinter::tracker::world::MAX_COORDINATE;
+use common::Bufs;
 use reliability_common::rss_kib;
 
 const DT: f32 = 1.0 / 30.0;
-
-/// Flat target and output buffers for `n` agents.
-struct Bufs {
-    root: Vec<f32>,
-    local: Vec<f32>,
-    pos: Vec<f32>,
-    out_local: Vec<f32>,
-    vel: Vec<f32>,
-}
-
-impl Bufs {
-    fn new(n: usize) -> Bufs {
-        Bufs {
-            root: vec![0.0; 3 * n],
-            local: vec![0.0; ROTATION_FLOATS * n],
-            pos: vec![0.0; POSITION_FLOATS * n],
-            out_local: vec![0.0; ROTATION_FLOATS * n],
-            vel: vec![0.0; 3 * n],
-        }
-    }
-    fn set(&mut self, a: usize, root: Vec3, q: &[Quat]) {
-        self.root[3 * a..3 * a + 3].copy_from_slice(&root.to_array());
-        for j in 0..NUM_JOINTS {
-            let r = q.get(j).copied().unwrap_or(Quat::IDENTITY);
-            self.local[a * ROTATION_FLOATS + 4 * j..a * ROTATION_FLOATS + 4 * j + 4].copy_from_slice(&r.to_array());
-        }
-    }
-    /// Targets from frame `f` of `clip` (person `a % persons`), shifted 2 m apart per agent.
-    fn set_from_clip(&mut self, agents: usize, clip: &Clip, f: usize) {
-        for a in 0..agents {
-            let p = a % clip.persons();
-            let local = clip.local_rotations(p, f % clip.frames());
-            let root = clip.root(p, f % clip.frames()) + Vec3::new(2.0 * a as f32, 0.0, 0.0);
-            self.set(a, root, &local);
-        }
-    }
-    fn step(&mut self, w: &mut World, dt: f32) -> physiinter::Result<()> {
-        let t = Targets::Rotations { root: &self.root, local: &self.local };
-        let mut out = PoseOut { positions: &mut self.pos, local: &mut self.out_local, root_velocity: &mut self.vel };
-        w.step(&t, dt, &mut out)
-    }
-    fn finite(&self) -> bool {
-        self.pos.iter().chain(&self.out_local).chain(&self.vel).all(|v| v.is_finite())
-    }
-    fn hash_into(&self, h: &mut u64) {
-        for v in self.pos.iter().chain(&self.out_local).chain(&self.vel) {
-            for b in v.to_bits().to_le_bytes() {
-                *h = (*h ^ b as u64).wrapping_mul(0x100_0000_01b3);
-            }
-        }
-    }
-}
 
 fn model() -> (Arc<BodyModel>, TrackerConfig) {
     let cfg = TrackerConfig::default();

@@ -2,44 +2,14 @@
 //! (this test binary only) watches `World::step` (rotation and position targets, with contacts
 //! between two agents), state get/set and a failure recovery.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+mod common;
 
 use glam::{Quat, Vec3};
 use physiinter::skeleton::{joint, NUM_JOINTS};
 use physiinter::tracker::{BodyModel, PoseOut, Targets, TrackerConfig, World, POSITION_FLOATS, ROTATION_FLOATS};
 
-struct Counting;
-static COUNT: AtomicUsize = AtomicUsize::new(0);
-static ARMED: AtomicBool = AtomicBool::new(false);
-/// Set `PI_ALLOC_TRACE=1` to print where the first counted allocations come from.
-static TRACE: AtomicBool = AtomicBool::new(false);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            let c = COUNT.fetch_add(1, Ordering::Relaxed);
-            if TRACE.load(Ordering::Relaxed) && c < 3 {
-                ARMED.store(false, Ordering::Relaxed);
-                eprintln!("alloc {} bytes:\n{}", l.size(), std::backtrace::Backtrace::force_capture());
-                ARMED.store(true, Ordering::Relaxed);
-            }
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::Counting = common::Counting;
 
 fn targets(t: f32, n: usize, root: &mut [f32], local: &mut [f32], joints: &mut [f32], model: &BodyModel) {
     let h = model.skeleton().rest_root_height;
@@ -72,7 +42,6 @@ fn targets(t: f32, n: usize, root: &mut [f32], local: &mut [f32], joints: &mut [
 #[test]
 #[ignore]
 fn per_tick_path_does_not_allocate() {
-    TRACE.store(std::env::var_os("PI_ALLOC_TRACE").is_some(), Ordering::SeqCst);
     let cfg = TrackerConfig::default();
     let model = BodyModel::standard(&cfg).unwrap();
     let n = 2;
@@ -81,7 +50,8 @@ fn per_tick_path_does_not_allocate() {
     let (mut pos, mut ol, mut vel) = (vec![0.0; POSITION_FLOATS * n], vec![0.0; ROTATION_FLOATS * n], vec![0.0; 3 * n]);
     let mut state = vec![0.0; w.state_len()];
     let dt = 1.0 / 60.0;
-    let mut run = |w: &mut World, tick: usize, arm: bool| {
+    // One tick; with `count`, returns the heap allocations of the step and state get/set.
+    let mut run = |w: &mut World, tick: usize, count: bool| -> usize {
         targets(tick as f32 * dt, n, &mut root, &mut local, &mut joints, &model);
         if tick == 400 {
             // A 10 m teleport of agent 0: failure, recovery (must not allocate either).
@@ -91,27 +61,33 @@ fn per_tick_path_does_not_allocate() {
             }
         }
         let mut out = PoseOut { positions: &mut pos, local: &mut ol, root_velocity: &mut vel };
-        ARMED.store(arm, Ordering::SeqCst);
-        if tick % 2 == 0 {
-            w.step(&Targets::Rotations { root: &root, local: &local }, dt, &mut out).unwrap();
+        let mut tick_body = || {
+            if tick % 2 == 0 {
+                w.step(&Targets::Rotations { root: &root, local: &local }, dt, &mut out).unwrap();
+            } else {
+                w.step(&Targets::Positions { joints: &joints }, dt, &mut out).unwrap();
+            }
+            if tick % 50 == 0 {
+                w.get_state(&mut state).unwrap();
+                w.set_state(&state).unwrap();
+            }
+        };
+        if count {
+            common::counted(tick_body).1
         } else {
-            w.step(&Targets::Positions { joints: &joints }, dt, &mut out).unwrap();
+            tick_body();
+            0
         }
-        if tick % 50 == 0 {
-            w.get_state(&mut state).unwrap();
-            w.set_state(&state).unwrap();
-        }
-        ARMED.store(false, Ordering::SeqCst);
     };
     // Warm-up: rapier's internal buffers reach their working size.
     for tick in 0..200 {
         run(&mut w, tick, false);
     }
-    COUNT.store(0, Ordering::SeqCst);
-    for tick in 200..600 {
-        run(&mut w, tick, true);
+    // Set `PI_ALLOC_TRACE=1` to print where the first counted allocations come from.
+    if std::env::var_os("PI_ALLOC_TRACE").is_some() {
+        common::trace_first(3);
     }
-    let allocs = COUNT.load(Ordering::SeqCst);
+    let allocs: usize = (200..600).map(|tick| run(&mut w, tick, true)).sum();
     assert!(w.status(0).unwrap().failures >= 1, "the teleport should have triggered a recovery");
     assert_eq!(allocs, 0, "{allocs} heap allocations in 400 ticks");
 }

@@ -1,43 +1,12 @@
 //! Per-tick tracker tests on synthetic poses: standing, tracking, bad input, teleport recovery,
 //! determinism and state rollback.
 
+mod common;
+
+use common::Bufs;
 use glam::{Quat, Vec3};
 use physiinter::skeleton::{joint, NUM_JOINTS};
-use physiinter::tracker::{AgentPose, BodyModel, PoseOut, Targets, TrackerConfig, World, POSITION_FLOATS, ROTATION_FLOATS};
-
-struct Bufs {
-    root: Vec<f32>,
-    local: Vec<f32>,
-    pos: Vec<f32>,
-    out_local: Vec<f32>,
-    vel: Vec<f32>,
-}
-
-impl Bufs {
-    fn new(n: usize) -> Bufs {
-        Bufs {
-            root: vec![0.0; 3 * n],
-            local: vec![0.0; ROTATION_FLOATS * n],
-            pos: vec![0.0; POSITION_FLOATS * n],
-            out_local: vec![0.0; ROTATION_FLOATS * n],
-            vel: vec![0.0; 3 * n],
-        }
-    }
-    fn set(&mut self, a: usize, root: Vec3, q: &[Quat; NUM_JOINTS]) {
-        self.root[3 * a..3 * a + 3].copy_from_slice(&root.to_array());
-        for j in 0..NUM_JOINTS {
-            self.local[a * ROTATION_FLOATS + 4 * j..a * ROTATION_FLOATS + 4 * j + 4].copy_from_slice(&q[j].to_array());
-        }
-    }
-    fn step(&mut self, w: &mut World, dt: f32) -> physiinter::Result<()> {
-        let t = Targets::Rotations { root: &self.root, local: &self.local };
-        let mut out = PoseOut { positions: &mut self.pos, local: &mut self.out_local, root_velocity: &mut self.vel };
-        w.step(&t, dt, &mut out)
-    }
-    fn joint(&self, a: usize, j: usize) -> Vec3 {
-        Vec3::from_slice(&self.pos[a * POSITION_FLOATS + 3 * j..a * POSITION_FLOATS + 3 * j + 3])
-    }
-}
+use physiinter::tracker::{AgentPose, BodyModel, PoseOut, Targets, TrackerConfig, World, POSITION_FLOATS};
 
 fn setup(_n: usize) -> (BodyModel, TrackerConfig) {
     let cfg = TrackerConfig::default();

@@ -1,43 +1,17 @@
-//! Shared helpers of the `reliability_*` tests: the random-weight test bundle, a generator on
-//! it, C ABI wrappers, bundle copies with one file replaced, and the process's RSS.
+//! Shared helpers of the `reliability_*` tests: a generator on the random-weight test bundle,
+//! C ABI wrappers and the process's RSS; the bundle itself and bundle copies with one file
+//! replaced come from `tests/common` (re-exported here; the test binary declares `mod common;`).
 #![allow(dead_code)]
 
 use std::ffi::{c_char, CString};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::{Arc, OnceLock};
 
+#[allow(unused_imports)] // each reliability_* binary uses some of them
+pub use crate::common::{bundle_copy, bundle_dir, edit_manifest, replace};
 use physiinter::ffi::generator::*;
 use physiinter::ffi::*;
 use physiinter::generator::{Generator, GeneratorConfig, Request};
-
-/// The test bundle: `$PHYSIINTER_TEST_BUNDLE`, else exported once (`python3 -m training.export
-/// --random`) into cargo's test tmp dir (the same folder `tests/generator.rs` uses).
-pub fn bundle_dir() -> PathBuf {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        if let Some(d) = std::env::var_os("PHYSIINTER_TEST_BUNDLE") {
-            return PathBuf::from(d);
-        }
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tiny-random-bundle");
-        if dir.join("manifest.json").is_file() {
-            return dir;
-        }
-        let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("tiny-random-rel-{}", std::process::id()));
-        let out = std::process::Command::new("python3")
-            .args(["-m", "training.export", "--random", "--out"])
-            .arg(&tmp)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .expect("python3 must be installed (scripts/setup.sh)");
-        assert!(out.status.success(), "export failed:\n{}", String::from_utf8_lossy(&out.stderr));
-        if std::fs::rename(&tmp, &dir).is_err() {
-            let _ = std::fs::remove_dir_all(&tmp); // another test process won the race
-        }
-        assert!(dir.join("manifest.json").is_file());
-        dir
-    })
-    .clone()
-}
 
 /// One generator on the test bundle per test process.
 pub fn generator() -> Arc<Generator> {
@@ -52,30 +26,6 @@ pub fn generator() -> Arc<Generator> {
 /// A short request without physics.
 pub fn req(text: &str, frames: usize, seed: u64, steps: usize) -> Request {
     Request { frames: Some(frames), seed, steps: Some(steps), physics: false, ..Request::new(text) }
-}
-
-/// A folder whose files link to the test bundle's, so that one file can be replaced.
-pub fn bundle_copy() -> tempfile::TempDir {
-    let t = tempfile::tempdir().unwrap();
-    for f in ["manifest.json", "denoiser.onnx", "text_encoder.onnx", "tokenizer.json"] {
-        std::os::unix::fs::symlink(bundle_dir().join(f), t.path().join(f)).unwrap();
-    }
-    t
-}
-
-/// Replace `file` of a bundle copy by `bytes`.
-pub fn replace(dir: &Path, file: &str, bytes: &[u8]) {
-    let p = dir.join(file);
-    std::fs::remove_file(&p).unwrap();
-    std::fs::write(&p, bytes).unwrap();
-}
-
-/// Edit the manifest of a bundle copy as JSON.
-pub fn edit_manifest(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
-    let mut m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
-    f(&mut m);
-    replace(dir, "manifest.json", serde_json::to_string(&m).unwrap().as_bytes());
 }
 
 /// This thread's last error text from the C ABI.
