@@ -348,15 +348,6 @@ fn panicking_or_cancelling_progress_callbacks() {
     // boundary before an unwind could reach the library — not testable in-process.
 }
 
-struct SendPtr<T>(*const T);
-impl<T> Clone for SendPtr<T> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-impl<T> Copy for SendPtr<T> {}
-unsafe impl<T> Send for SendPtr<T> {}
-
 #[test]
 fn freeing_handles_while_calls_run_does_not_corrupt_memory() {
     let (st, g) = c_generator_new(&bundle_dir(), None);

@@ -7,8 +7,12 @@
 //! sanitizer (the coverage-guided ASan runs are `scripts/fuzz.sh`, see docs/reliability.md).
 //! A failing input is written to `target/fuzz-findings/` and its path printed.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+
+use common::Rng;
 
 #[path = "../fuzz/bodies/bvh.rs"]
 mod bvh;
@@ -18,20 +22,6 @@ mod c_abi;
 mod interhuman;
 #[path = "../fuzz/bodies/manifest.rs"]
 mod manifest;
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
 
 const TOKENS: &[&[u8]] = &[
     b"0", b"-1", b"1e38", b"-1e38", b"nan", b"inf", b"-0", b"99999999999999999999", b"4294967296",

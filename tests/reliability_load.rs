@@ -12,19 +12,8 @@ use physiinter::ffi::clip::*;
 use physiinter::ffi::generator::*;
 use physiinter::ffi::*;
 use physiinter::Error;
+use common::Rng;
 use reliability_common::*;
-
-/// A small deterministic generator of pseudo-random numbers (SplitMix64).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-}
 
 const PROMPTS: [&str; 4] = ["two people shake hands", "two people spar", "one pushes the other", "two people dance"];
 
@@ -100,15 +89,6 @@ fn hundred_queued_jobs_with_random_cancels() {
     drop(jobs);
     assert!(g.generate(&req("two people wave", 16, 1, 2), |_| true).is_ok());
 }
-
-struct SendPtr<T>(*const T);
-impl<T> Clone for SendPtr<T> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-impl<T> Copy for SendPtr<T> {}
-unsafe impl<T> Send for SendPtr<T> {}
 
 #[test]
 fn hundred_c_jobs_cancelled_polled_and_freed_from_two_threads() {

@@ -1,7 +1,7 @@
 //! Helpers shared by several integration test binaries (each includes this file with
 //! `mod common;` and uses what it needs): a counting global allocator with `counted(f)`, the
-//! random-weight test bundle (exported once) with bundle copies that have one file replaced, and
-//! flat per-tick tracker buffers (`Bufs`).
+//! random-weight test bundle (exported once) with bundle copies that have one file replaced,
+//! flat per-tick tracker buffers (`Bufs`) and a small seeded random number generator (`Rng`).
 //!
 //! The allocator counts only while armed; a binary that measures allocations installs it itself,
 //! once: `#[global_allocator] static GLOBAL: common::Counting = common::Counting;`.
@@ -125,6 +125,26 @@ pub fn edit_manifest(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
     f(&mut m);
     replace(dir, "manifest.json", serde_json::to_string(&m).unwrap().as_bytes());
+}
+
+// ---------------------------------------------------------------- random numbers
+
+/// A small deterministic generator of pseudo-random numbers (SplitMix64); the field is the seed.
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// The next 64 random bits.
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// A number in `0..n` (0 for `n == 0`).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
 }
 
 // ---------------------------------------------------------------- tracker buffers

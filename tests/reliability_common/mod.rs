@@ -28,6 +28,17 @@ pub fn req(text: &str, frames: usize, seed: u64, steps: usize) -> Request {
     Request { frames: Some(frames), seed, steps: Some(steps), physics: false, ..Request::new(text) }
 }
 
+/// A raw pointer that may be moved to another thread (the tests share C handles between threads
+/// on purpose).
+pub struct SendPtr<T>(pub *const T);
+impl<T> Clone for SendPtr<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for SendPtr<T> {}
+unsafe impl<T> Send for SendPtr<T> {}
+
 /// This thread's last error text from the C ABI.
 pub fn last_error() -> String {
     let mut buf = vec![0 as c_char; 4096];
