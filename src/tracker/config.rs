@@ -77,6 +77,21 @@ pub struct TrackerConfig {
     /// unsmoothed); wider kernels lower the feet into the ground at steps (σ = 1: Skate ×30).
     /// Per-tick output is never smoothed.
     pub clip_smoothing_frames: f32,
+    /// Per-clip mapping only: foot locking ([`crate::tracker::footlock`]). Where the target
+    /// clip moves an ankle or toe horizontally slower than this, m/s, for at least 3 frames and
+    /// the simulated foot is on the ground, the output holds that joint at one place and
+    /// re-solves the leg by two-bone IK (default 0.5, the metrics' foot-down speed; 0
+    /// disables). The solver's swing feet land a frame or two late and skid; on the CMU pairs
+    /// this takes PFC from about the input's to −54 % with Float and Penetration unchanged.
+    /// Per-tick output is never locked.
+    pub foot_lock_speed: f32,
+    /// Per-clip foot locking: the simulated foot counts as on the ground when the lowest point
+    /// of its metric foot spheres is below this height, metres (default 0.05; 0.03 misses
+    /// landings that have not quite touched down yet: PFC −39 % instead of −54 %).
+    pub foot_lock_height: f32,
+    /// Per-clip foot locking: frames over which a hold blends in before and out after a planted
+    /// run (default 2).
+    pub foot_lock_blend_frames: f32,
     /// Multiplier of the horizontal part assist on the foot parts (ankle and toe; default 3): a
     /// stiffer pull holds planted feet where the target plants them. On the CMU pairs, 1 leaves
     /// PFC 50 % higher; above 4 the explicit force starts to chatter and Skate rises.
@@ -165,6 +180,9 @@ impl Default for TrackerConfig {
             ground_contact_hz: 600.0,
             body_contact_hz: 80.0,
             clip_smoothing_frames: 0.6,
+            foot_lock_speed: 0.5,
+            foot_lock_height: 0.05,
+            foot_lock_blend_frames: 2.0,
             output_from_positions: true,
             root_rot_kp: 120.0,
             root_rot_kd: 20.0,
@@ -219,6 +237,9 @@ impl TrackerConfig {
         pos("ground_contact_hz", self.ground_contact_hz, 1.0, 1e5)?;
         pos("body_contact_hz", self.body_contact_hz, 1.0, 1e5)?;
         pos("clip_smoothing_frames", self.clip_smoothing_frames, 0.0, 30.0)?;
+        pos("foot_lock_speed", self.foot_lock_speed, 0.0, 100.0)?;
+        pos("foot_lock_height", self.foot_lock_height, 0.0, 1.0)?;
+        pos("foot_lock_blend_frames", self.foot_lock_blend_frames, 0.0, 30.0)?;
         pos("root_rot_kp", self.root_rot_kp, 0.0, 1e5)?;
         pos("root_rot_kd", self.root_rot_kd, 0.0, 1e4)?;
         pos("root_max_torque", self.root_max_torque, 0.0, 1e6)?;

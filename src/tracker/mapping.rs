@@ -14,6 +14,7 @@ use crate::skeleton::{NUM_BODY_JOINTS, NUM_JOINTS};
 
 use super::body::BodyModel;
 use super::config::TrackerConfig;
+use super::footlock::{lock_feet, FootLock};
 use super::world::{AgentPose, PoseOut, Targets, World, MAX_AGENTS, POSITION_FLOATS, ROTATION_FLOATS};
 
 /// Hand contacts of the input (hand within 5 cm of the other person) and how many stay within
@@ -144,6 +145,8 @@ pub fn map_clip(model: &BodyModel, cfg: &TrackerConfig, clip: &Clip) -> Result<(
     for track in &mut tracks {
         smooth_track(track, nf, cfg.clip_smoothing_frames);
     }
+    let lock = FootLock { speed: cfg.foot_lock_speed, height: cfg.foot_lock_height, blend: cfg.foot_lock_blend_frames };
+    lock_feet(model.skeleton(), &mut tracks, fps, &lock, &affected, Some(clip));
     let wall = t0.elapsed().as_secs_f32();
     let mut out = Clip::from_rotations(model.skeleton(), fps, &tracks)?;
     out.text = clip.text.clone();
@@ -262,7 +265,7 @@ mod tests {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/cmu/");
         let pairs = [("20", "21", "02"), ("20", "21", "08"), ("20", "21", "11"), ("22", "23", "04"), ("22", "23", "08"), ("22", "23", "12"), ("22", "23", "16"), ("22", "23", "25")];
         let mut cfg = TrackerConfig::default();
-        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, "ff" => cfg.velocity_feedforward = x > 0.5, "ff0" => cfg.foot_friction = x, "fr" => cfg.friction = x, "pa" => cfg.part_assist = x, "op" => cfg.output_from_positions = x > 0.5, "sm" => cfg.clip_smoothing_frames = x, "gl" => cfg.ground_lift = x, "ghz" => cfg.ground_contact_hz = x, "pv" => cfg.part_vertical = x, "fag" => cfg.foot_assist_gain = x, _ => panic!("{k}") } } }
+        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, "ff" => cfg.velocity_feedforward = x > 0.5, "ff0" => cfg.foot_friction = x, "fr" => cfg.friction = x, "pa" => cfg.part_assist = x, "op" => cfg.output_from_positions = x > 0.5, "sm" => cfg.clip_smoothing_frames = x, "gl" => cfg.ground_lift = x, "ghz" => cfg.ground_contact_hz = x, "pv" => cfg.part_vertical = x, "fag" => cfg.foot_assist_gain = x, "fls" => cfg.foot_lock_speed = x, "flh" => cfg.foot_lock_height = x, "flb" => cfg.foot_lock_blend_frames = x, _ => panic!("{k}") } } }
         let model = BodyModel::standard(&cfg).unwrap();
         let only = std::env::var("PI_ONLY").ok();
         for (a, b, t) in pairs {

@@ -7,6 +7,7 @@
 
 pub mod body;
 pub mod config;
+pub mod footlock;
 pub mod mapping;
 pub mod world;
 
