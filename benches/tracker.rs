@@ -1,6 +1,6 @@
 //! Tracker cost (issue 4): one 60 Hz tick of 1 to 4 agents with the default configuration,
-//! against a baseline measured in the same run — the same tick with 4 solver iterations (the
-//! previous default) — and per-clip mapping of a real CMU pair (realtime factor = clip seconds
+//! against a baseline measured in the same run — the same tick with 8 solver iterations × 1
+//! Gauss–Seidel pass (the previous default; now 3 × 4) — and per-clip mapping of a real CMU pair (realtime factor = clip seconds
 //! divided by the reported time).
 //!
 //! Run: `cargo bench --bench tracker` (reads `../shared/data/cmu`).
@@ -31,10 +31,11 @@ fn targets(model: &BodyModel, n: usize, t: f32, root: &mut [f32], local: &mut [f
 
 fn tick(c: &mut Criterion) {
     let mut group = c.benchmark_group("tracker_tick_60hz");
-    for (label, iterations) in [("default", None), ("baseline_4_iterations", Some(4))] {
+    for (label, iterations) in [("default", None), ("baseline_8x1_iterations", Some((8, 1)))] {
         let mut cfg = TrackerConfig::default();
-        if let Some(it) = iterations {
+        if let Some((it, pgs)) = iterations {
             cfg.solver_iterations = it;
+            cfg.solver_pgs_iterations = pgs;
         }
         let model = BodyModel::standard(&cfg).unwrap();
         for n in 1..=4 {

@@ -21,10 +21,16 @@ pub struct TrackerConfig {
     /// Internal physics rate, Hz (default 60). A tick of length `dt` runs
     /// `max(1, round(dt * physics_hz))` physics steps, with targets interpolated between ticks.
     pub physics_hz: f32,
-    /// Rapier solver iterations per physics step (default 8; on the eight CMU pairs, 4
-    /// iterations track 10 mm worse on average and let the stance leg sag, 12 gain 2 mm for
-    /// 1.5× the cost — `physiinter map --doc` measures it).
+    /// Rapier solver iterations (TGS substeps) per physics step (default 3). With
+    /// [`Self::solver_pgs_iterations`] = 4 this tracks better than the previous default of
+    /// 8 × 1 (CMU pairs: tracking 32 vs 35 mm, Float on contact frames at most 7 vs 10 mm) at
+    /// 0.7× its cost — constraint set-up runs once per substep, Gauss–Seidel passes are cheap.
+    /// 4 × 1 tracks 8 mm worse and lets stance feet slide (Skate ×40); `physiinter map --doc`
+    /// measures the speed against 8 × 1.
     pub solver_iterations: usize,
+    /// Projected Gauss–Seidel passes per solver iteration (rapier's
+    /// `num_internal_pgs_iterations`; default 4).
+    pub solver_pgs_iterations: usize,
     /// Armature: rotational inertia added to every part, kg·m² (default 0.05). As in MuJoCo, it
     /// keeps light parts (toes, hands) from destabilizing the iterative solver; without it the
     /// standing body wobbles by 0.2 m.
@@ -158,7 +164,8 @@ impl Default for TrackerConfig {
         gains[PELVIS] = g(0.0, 0.0);
         TrackerConfig {
             physics_hz: 60.0,
-            solver_iterations: 8,
+            solver_iterations: 3,
+            solver_pgs_iterations: 4,
             armature: 0.05,
             gravity: 9.81,
             body_mass: 70.0,
@@ -212,6 +219,12 @@ impl TrackerConfig {
             return Err(Error::invalid(format!(
                 "tracker config solver_iterations = {} outside [1, 64]",
                 self.solver_iterations
+            )));
+        }
+        if self.solver_pgs_iterations == 0 || self.solver_pgs_iterations > 64 {
+            return Err(Error::invalid(format!(
+                "tracker config solver_pgs_iterations = {} outside [1, 64]",
+                self.solver_pgs_iterations
             )));
         }
         pos("armature", self.armature, 0.0, 10.0)?;

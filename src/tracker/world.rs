@@ -196,6 +196,7 @@ impl World {
         let mut params = IntegrationParameters {
             dt: 1.0 / cfg.physics_hz,
             num_solver_iterations: cfg.solver_iterations,
+            num_internal_pgs_iterations: cfg.solver_pgs_iterations,
             ..IntegrationParameters::default()
         };
         params.static_contact_softness.natural_frequency = cfg.ground_contact_hz;

@@ -35,6 +35,9 @@ struct TrackerArgs {
     /// Override the solver iterations (default: the config's).
     #[arg(long)]
     iterations: Option<usize>,
+    /// Override the Gauss–Seidel passes per solver iteration (default: the config's).
+    #[arg(long)]
+    pgs_iterations: Option<usize>,
     /// Override the physics rate in Hz (default: the config's).
     #[arg(long)]
     physics_hz: Option<f32>,
@@ -141,6 +144,9 @@ fn tracker(a: TrackerArgs) -> Result<()> {
     if let Some(i) = a.iterations {
         cfg.solver_iterations = i;
     }
+    if let Some(i) = a.pgs_iterations {
+        cfg.solver_pgs_iterations = i;
+    }
     if let Some(hz) = a.physics_hz {
         cfg.physics_hz = hz;
     }
@@ -159,6 +165,7 @@ fn tracker(a: TrackerArgs) -> Result<()> {
             "tick_hz": 60,
             "physics_hz": cfg.physics_hz,
             "solver_iterations": cfg.solver_iterations,
+            "solver_pgs_iterations": cfg.solver_pgs_iterations,
             "ticks": a.ticks,
             "ms_per_tick": {"median": median, "p99": p99, "mean": mean, "max": sorted[sorted.len() - 1]},
             "realtime_factor": (1000.0 / 60.0) / mean,
@@ -168,8 +175,8 @@ fn tracker(a: TrackerArgs) -> Result<()> {
         println!("{j}");
     } else {
         println!(
-            "tracker, {n} agents, 60 Hz ticks ({} Hz physics, {} iterations), {} ticks: median {median:.4} ms, p99 {p99:.4} ms, mean {mean:.4} ms; tracking error mean {mean_err_mm:.1} mm, max {:.1} mm, failures {failures}",
-            cfg.physics_hz, cfg.solver_iterations, a.ticks, max_err * 1e3
+            "tracker, {n} agents, 60 Hz ticks ({} Hz physics, {} × {} iterations), {} ticks: median {median:.4} ms, p99 {p99:.4} ms, mean {mean:.4} ms; tracking error mean {mean_err_mm:.1} mm, max {:.1} mm, failures {failures}",
+            cfg.physics_hz, cfg.solver_iterations, cfg.solver_pgs_iterations, a.ticks, max_err * 1e3
         );
     }
     Ok(())

@@ -167,12 +167,12 @@ pub fn write_doc(doc: &Path, data: &Path, fps: f32) -> Result<()> {
     verdict(&hand_name, 1.0, if hf > 0.0 { hk / hf } else { 1.0 }, hf == 0.0 || hk / hf >= 0.95);
     let rt = clean_reports.iter().map(|r| r.realtime_factor).fold(f32::INFINITY, f32::min);
     verdict("Per clip ≥ 100× real time (slowest clip, while clips run in parallel)", 0.0, rt, rt >= 100.0);
-    // Speed: per-tick cost of 1..4 agents (default vs the previous 4-iteration setting, same
+    // Speed: per-tick cost of 1..4 agents (default vs the previous 8 × 1 setting, same
     // run) and one clip mapped on one thread with nothing else running.
-    let _ = writeln!(md, "\n## Speed (this machine, one thread)\n\nPer 60 Hz tick on the synthetic interaction of `physiinter bench tracker` (1200 ticks after warm-up), default settings vs the previous default of 4 solver iterations measured in the same run:\n\n| agents | median ms (default) | p99 ms (default) | median ms (4 iterations) | ratio |\n|---|---|---|---|---|");
+    let _ = writeln!(md, "\n## Speed (this machine, one thread)\n\nPer 60 Hz tick on the synthetic interaction of `physiinter bench tracker` (1200 ticks after warm-up), default settings (3 solver iterations × 4 Gauss–Seidel passes) vs the previous default of 8 iterations × 1 pass, measured in the same run:\n\n| agents | median ms (default) | p99 ms (default) | median ms (8 × 1) | ratio |\n|---|---|---|---|---|");
     for n in 1..=4 {
         let d = crate::bench::tick_stats(&cfg, n, 1200)?;
-        let base_cfg = TrackerConfig { solver_iterations: 4, ..cfg.clone() };
+        let base_cfg = TrackerConfig { solver_iterations: 8, solver_pgs_iterations: 1, ..cfg.clone() };
         let b = crate::bench::tick_stats(&base_cfg, n, 1200)?;
         let (dm, bm) = (d.quantile(0.5), b.quantile(0.5));
         let _ = writeln!(md, "| {n} | {dm:.3} | {:.3} | {bm:.3} | {:.2}× |", d.quantile(0.99), dm / bm);
