@@ -331,9 +331,12 @@ typedef struct physiinter_metrics {
     uint8_t reserved[3];
 } physiinter_metrics;
 
-// Configuration of the tracker (rates, masses, gains, root assist, failure rule).
+// Configuration of the tracker (rates, masses, gains, root and part assist, contacts, failure
+// rule, per-clip smoothing and foot locking): every field of the library's tracker config.
 // Initialise with `physiinter_tracker_config_default` (the library's documented defaults),
-// then change fields; `struct_size` must stay `sizeof(physiinter_tracker_config)`. Every
+// then change fields; `struct_size` must stay `sizeof(physiinter_tracker_config)`. (A
+// caller built against an older header may pass its smaller `struct_size`, e.g. 280 for the
+// layout that ended at `reserved`: the fields it lacks keep the library defaults.) Every
 // value is validated when used (`PHYSIINTER_INVALID_ARGUMENT` / `PHYSIINTER_NON_FINITE`
 // naming the field).
 typedef struct physiinter_tracker_config {
@@ -391,6 +394,44 @@ typedef struct physiinter_tracker_config {
     uint8_t velocity_feedforward;
     // Must be zero.
     uint8_t reserved[3];
+    // Part assist: share of the horizontal assist that pulls every part toward its own target
+    // position (1) instead of moving the whole body with the pelvis error (0) (0..1).
+    float part_assist;
+    // Part assist, vertical: share of each part's vertical pull toward its target height
+    // applied as a pure couple, which straightens the posture but cannot lift (0..1).
+    float part_vertical;
+    // Multiplier of the horizontal part assist on the ankle and toe parts, so planted feet
+    // hold (0..100).
+    float foot_assist_gain;
+    // Contact margin, metres (0..1): a part this close to another person's part gets no
+    // horizontal assist toward that person (contacts push instead).
+    float contact_margin;
+    // Height of the simulated ground's surface above y = 0, metres (−0.05..0.05); offsets
+    // the few millimetres a loaded body sinks into rapier's soft contacts.
+    float ground_lift;
+    // Stiffness of contacts with the ground, as the soft contact's natural frequency, Hz
+    // (1..100000).
+    float ground_contact_hz;
+    // Stiffness of contacts between people, as the soft contact's natural frequency, Hz
+    // (1..100000).
+    float body_contact_hz;
+    // Per-clip mapping only: standard deviation, frames, of the zero-phase Gaussian smoothing
+    // of the simulated root and local rotations (0..30; 0 disables).
+    float clip_smoothing_frames;
+    // Per-clip mapping only: foot locking. A target ankle or toe moving horizontally slower
+    // than this, m/s, for at least 3 frames while the simulated foot is on the ground is held
+    // in place, the leg re-solved by two-bone IK (0..100; 0 disables).
+    float foot_lock_speed;
+    // Per-clip foot locking: the simulated foot is on the ground when the lowest point of its
+    // foot spheres is below this height, metres (0..1).
+    float foot_lock_height;
+    // Per-clip foot locking: frames over which a hold blends in and out (0..30).
+    float foot_lock_blend_frames;
+    // 1 = output pose solved by IK from the simulated part positions (planted simulated feet
+    // stay planted), 0 = the simulated local rotations as they are.
+    uint8_t output_from_positions;
+    // Must be zero.
+    uint8_t reserved2[3];
 } physiinter_tracker_config;
 
 // What happened to one agent in the last tick, plus running totals since its last reset;

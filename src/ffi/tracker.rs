@@ -56,9 +56,12 @@ impl Castable for physiinter_tracker {
     const TAG: u64 = handle_tag(b"trak");
 }
 
-/// Configuration of the tracker (rates, masses, gains, root assist, failure rule).
+/// Configuration of the tracker (rates, masses, gains, root and part assist, contacts, failure
+/// rule, per-clip smoothing and foot locking): every field of the library's tracker config.
 /// Initialise with `physiinter_tracker_config_default` (the library's documented defaults),
-/// then change fields; `struct_size` must stay `sizeof(physiinter_tracker_config)`. Every
+/// then change fields; `struct_size` must stay `sizeof(physiinter_tracker_config)`. (A
+/// caller built against an older header may pass its smaller `struct_size`, e.g. 280 for the
+/// layout that ended at `reserved`: the fields it lacks keep the library defaults.) Every
 /// value is validated when used (`PHYSIINTER_INVALID_ARGUMENT` / `PHYSIINTER_NON_FINITE`
 /// naming the field).
 #[repr(C)]
@@ -118,6 +121,46 @@ pub struct physiinter_tracker_config {
     pub velocity_feedforward: u8,
     /// Must be zero.
     pub reserved: [u8; 3],
+    // Fields below were added after the first layout (which ended here, at 280 bytes): an
+    // older caller's smaller struct gets the defaults for them (see `options_in`).
+    /// Part assist: share of the horizontal assist that pulls every part toward its own target
+    /// position (1) instead of moving the whole body with the pelvis error (0) (0..1).
+    pub part_assist: f32,
+    /// Part assist, vertical: share of each part's vertical pull toward its target height
+    /// applied as a pure couple, which straightens the posture but cannot lift (0..1).
+    pub part_vertical: f32,
+    /// Multiplier of the horizontal part assist on the ankle and toe parts, so planted feet
+    /// hold (0..100).
+    pub foot_assist_gain: f32,
+    /// Contact margin, metres (0..1): a part this close to another person's part gets no
+    /// horizontal assist toward that person (contacts push instead).
+    pub contact_margin: f32,
+    /// Height of the simulated ground's surface above y = 0, metres (−0.05..0.05); offsets
+    /// the few millimetres a loaded body sinks into rapier's soft contacts.
+    pub ground_lift: f32,
+    /// Stiffness of contacts with the ground, as the soft contact's natural frequency, Hz
+    /// (1..100000).
+    pub ground_contact_hz: f32,
+    /// Stiffness of contacts between people, as the soft contact's natural frequency, Hz
+    /// (1..100000).
+    pub body_contact_hz: f32,
+    /// Per-clip mapping only: standard deviation, frames, of the zero-phase Gaussian smoothing
+    /// of the simulated root and local rotations (0..30; 0 disables).
+    pub clip_smoothing_frames: f32,
+    /// Per-clip mapping only: foot locking. A target ankle or toe moving horizontally slower
+    /// than this, m/s, for at least 3 frames while the simulated foot is on the ground is held
+    /// in place, the leg re-solved by two-bone IK (0..100; 0 disables).
+    pub foot_lock_speed: f32,
+    /// Per-clip foot locking: the simulated foot is on the ground when the lowest point of its
+    /// foot spheres is below this height, metres (0..1).
+    pub foot_lock_height: f32,
+    /// Per-clip foot locking: frames over which a hold blends in and out (0..30).
+    pub foot_lock_blend_frames: f32,
+    /// 1 = output pose solved by IK from the simulated part positions (planted simulated feet
+    /// stay planted), 0 = the simulated local rotations as they are.
+    pub output_from_positions: u8,
+    /// Must be zero.
+    pub reserved2: [u8; 3],
 }
 
 impl Default for physiinter_tracker_config {
@@ -154,10 +197,26 @@ impl physiinter_tracker_config {
             joint_kd: c.gains.map(|g| g.kd),
             velocity_feedforward: c.velocity_feedforward as u8,
             reserved: [0; 3],
+            part_assist: c.part_assist,
+            part_vertical: c.part_vertical,
+            foot_assist_gain: c.foot_assist_gain,
+            contact_margin: c.contact_margin,
+            ground_lift: c.ground_lift,
+            ground_contact_hz: c.ground_contact_hz,
+            body_contact_hz: c.body_contact_hz,
+            clip_smoothing_frames: c.clip_smoothing_frames,
+            foot_lock_speed: c.foot_lock_speed,
+            foot_lock_height: c.foot_lock_height,
+            foot_lock_blend_frames: c.foot_lock_blend_frames,
+            output_from_positions: c.output_from_positions as u8,
+            reserved2: [0; 3],
         }
     }
 
-    /// The Rust config: the library defaults with the exposed fields overwritten, validated.
+    /// The Rust config: the library defaults with every field of the C struct written over
+    /// them, validated (`TrackerConfig::validate`). (Starting from the defaults keeps this
+    /// compiling when the tracker gains a field; `c_struct_exposes_every_tracker_config_field`
+    /// then fails until the field is exposed here.)
     fn to_rust(self) -> FfiResult<TrackerConfig> {
         if self.velocity_feedforward > 1 {
             return Err(FfiError::invalid(format!(
@@ -167,6 +226,15 @@ impl physiinter_tracker_config {
         }
         if self.reserved != [0; 3] {
             return Err(FfiError::invalid("config->reserved must be zero"));
+        }
+        if self.output_from_positions > 1 {
+            return Err(FfiError::invalid(format!(
+                "config->output_from_positions must be 0 or 1, got {}",
+                self.output_from_positions
+            )));
+        }
+        if self.reserved2 != [0; 3] {
+            return Err(FfiError::invalid("config->reserved2 must be zero"));
         }
         let mut c = TrackerConfig::default();
         c.physics_hz = self.physics_hz;
@@ -194,6 +262,18 @@ impl physiinter_tracker_config {
             g.kd = self.joint_kd[j];
         }
         c.velocity_feedforward = self.velocity_feedforward == 1;
+        c.part_assist = self.part_assist;
+        c.part_vertical = self.part_vertical;
+        c.foot_assist_gain = self.foot_assist_gain;
+        c.contact_margin = self.contact_margin;
+        c.ground_lift = self.ground_lift;
+        c.ground_contact_hz = self.ground_contact_hz;
+        c.body_contact_hz = self.body_contact_hz;
+        c.clip_smoothing_frames = self.clip_smoothing_frames;
+        c.foot_lock_speed = self.foot_lock_speed;
+        c.foot_lock_height = self.foot_lock_height;
+        c.foot_lock_blend_frames = self.foot_lock_blend_frames;
+        c.output_from_positions = self.output_from_positions == 1;
         c.validate()?;
         Ok(c)
     }
@@ -708,6 +788,133 @@ mod tests {
         let mut bad = c;
         bad.velocity_feedforward = 2;
         assert!(bad.to_rust().is_err());
+    }
+
+    /// A config with every field away from its default survives Rust → C → Rust unchanged, so
+    /// no field is dropped by `from_rust` or `to_rust`.
+    #[test]
+    fn non_default_config_round_trips_field_by_field() {
+        let d = TrackerConfig::default();
+        let mut r = d.clone();
+        r.physics_hz = 120.0;
+        r.solver_iterations = 5;
+        r.armature = 0.07;
+        r.gravity = 9.5;
+        r.body_mass = 65.0;
+        r.friction = 0.9;
+        r.foot_friction = 1.3;
+        for (j, g) in r.gains.iter_mut().enumerate() {
+            g.kp = 100.0 + j as f32;
+            g.kd = 10.0 + j as f32;
+        }
+        r.gain_scale = 1.1;
+        r.velocity_feedforward = false;
+        r.root_kp = 250.0;
+        r.root_kd = 30.0;
+        r.root_max_horizontal = 2.5;
+        r.root_max_up = 0.6;
+        r.root_max_down = 0.25;
+        r.part_assist = 0.75;
+        r.output_from_positions = false;
+        r.clip_smoothing_frames = 1.25;
+        r.foot_lock_speed = 0.4;
+        r.foot_lock_height = 0.04;
+        r.foot_lock_blend_frames = 3.0;
+        r.foot_assist_gain = 2.5;
+        r.contact_margin = 0.02;
+        r.part_vertical = 0.5;
+        r.ground_lift = 0.003;
+        r.ground_contact_hz = 500.0;
+        r.body_contact_hz = 70.0;
+        r.root_rot_kp = 110.0;
+        r.root_rot_kd = 18.0;
+        r.root_max_torque = 350.0;
+        r.fail_mean_error = 0.4;
+        r.fail_head_drop = 0.45;
+        r.recovery_blend_ticks = 12;
+        r.placement_clearance = 0.003;
+        r.validate().unwrap();
+        // Every field of `r` differs from the default (serde sees them all), so an unmapped
+        // field would come back as its default and fail the comparison below.
+        let (dv, rv) = (serde_json::to_value(&d).unwrap(), serde_json::to_value(&r).unwrap());
+        for (k, v) in dv.as_object().unwrap() {
+            assert_ne!(&rv[k], v, "field {k} is not changed by this test");
+        }
+        let back = physiinter_tracker_config::from_rust(&r).to_rust().unwrap();
+        assert_eq!(back, r);
+    }
+
+    /// Every `TrackerConfig` field (serde's view of it, `gains` = `joint_kp` + `joint_kd`) is a
+    /// field of the C struct in the generated header, and the header has no unknown fields.
+    #[test]
+    fn c_struct_exposes_every_tracker_config_field() {
+        let header = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/include/physiinter.h"));
+        let body = header
+            .split("typedef struct physiinter_tracker_config {")
+            .nth(1)
+            .and_then(|rest| rest.split("} physiinter_tracker_config;").next())
+            .expect("physiinter_tracker_config missing from include/physiinter.h");
+        let c_fields: Vec<&str> = body
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with("//"))
+            .map(|l| l.trim_end_matches(';').split_whitespace().last().unwrap())
+            .map(|f| f.split('[').next().unwrap())
+            .collect();
+        let mut expected: Vec<String> = vec![];
+        for k in serde_json::to_value(TrackerConfig::default()).unwrap().as_object().unwrap().keys() {
+            if k == "gains" {
+                expected.extend(["joint_kp".to_string(), "joint_kd".to_string()]);
+            } else {
+                expected.push(k.clone());
+            }
+        }
+        for k in &expected {
+            assert!(c_fields.contains(&k.as_str()), "TrackerConfig::{k} is not in physiinter_tracker_config");
+        }
+        for f in &c_fields {
+            let layout = *f == "struct_size" || f.starts_with("reserved");
+            assert!(layout || expected.iter().any(|k| k == f), "C field {f} is not a TrackerConfig field");
+        }
+    }
+
+    /// A caller built against the first layout (280 bytes, ending at `reserved`) still works:
+    /// what follows in memory is ignored and the newer fields keep their defaults.
+    #[test]
+    fn older_smaller_config_gets_defaults_for_the_newer_fields() {
+        let old_size = std::mem::offset_of!(physiinter_tracker_config, part_assist);
+        assert_eq!(old_size, 280);
+        let mut c = physiinter_tracker_config::default();
+        c.struct_size = old_size as u32;
+        c.gain_scale = 1.5;
+        c.foot_lock_speed = f32::NAN; // beyond the old struct: must not be read
+        c.output_from_positions = 7;
+        c.reserved2 = [1; 3];
+        let r = unsafe { config_in(&c) }.unwrap();
+        assert_eq!(r, TrackerConfig { gain_scale: 1.5, ..TrackerConfig::default() });
+        // Sizes that end inside a field are refused.
+        c.struct_size = old_size as u32 + 2;
+        assert!(unsafe { config_in(&c) }.is_err());
+    }
+
+    #[test]
+    fn bad_new_fields_are_refused_naming_the_field() {
+        use crate::ffi::status::{PHYSIINTER_INVALID_ARGUMENT, PHYSIINTER_NON_FINITE};
+        let c = physiinter_tracker_config::default();
+        let check = |f: &dyn Fn(&mut physiinter_tracker_config), status, name: &str| {
+            let mut b = c;
+            f(&mut b);
+            let e = b.to_rust().unwrap_err();
+            assert_eq!(e.status, status, "{name}: {}", e.message);
+            assert!(e.message.contains(name), "{name}: {}", e.message);
+        };
+        check(&|b| b.foot_lock_speed = f32::NAN, PHYSIINTER_NON_FINITE, "foot_lock_speed");
+        check(&|b| b.part_assist = 1.5, PHYSIINTER_INVALID_ARGUMENT, "part_assist");
+        check(&|b| b.ground_lift = 0.2, PHYSIINTER_INVALID_ARGUMENT, "ground_lift");
+        check(&|b| b.ground_contact_hz = 0.0, PHYSIINTER_INVALID_ARGUMENT, "ground_contact_hz");
+        check(&|b| b.clip_smoothing_frames = f32::INFINITY, PHYSIINTER_NON_FINITE, "clip_smoothing_frames");
+        check(&|b| b.output_from_positions = 2, PHYSIINTER_INVALID_ARGUMENT, "output_from_positions");
+        check(&|b| b.reserved2[2] = 1, PHYSIINTER_INVALID_ARGUMENT, "reserved2");
     }
 
     #[test]

@@ -1,4 +1,5 @@
-/* C ABI test for the tracker exports: the config struct and its default, the body model and
+/* C ABI test for the tracker exports: the config struct and its default (every field, the
+ * newer ones included, and an older caller's smaller struct), the body model and
  * tracker handles, reset / step (rotation- and position-based) / state get+set / status, every
  * bad-input path (status, message, and the world left exactly as before), a standing run,
  * determinism, rollback, a teleport recovery, and physiinter_map_clip on a CMU pair. Run by
@@ -109,6 +110,21 @@ static int unchanged(physiinter_tracker *t, const float *before, size_t n, const
     return same;
 }
 
+/* Size of physiinter_tracker_config before the fields from `part_assist` on were added. */
+#define OLD_CONFIG_SIZE 280u
+
+/* `*old` = `c` as a caller built against the first layout passes it: struct_size = the old
+ * size, and after it in memory bytes that are invalid as newer fields (NaN, 7, nonzero
+ * reserved2), which the library must not read. */
+static void old_layout_config(const physiinter_tracker_config *c, physiinter_tracker_config *old) {
+    *old = *c;
+    old->struct_size = OLD_CONFIG_SIZE;
+    old->foot_lock_speed = NAN;
+    old->ground_lift = 1.0f;
+    old->output_from_positions = 7;
+    old->reserved2[0] = 1;
+}
+
 static void test_config(void) {
     physiinter_tracker_config c, c2;
     const physiinter_body_model *m = NULL;
@@ -125,6 +141,16 @@ static void test_config(void) {
     CHECK(c.joint_kp[0] == 0.0f);
     for (j = 1; j < NJ; j++) CHECK(c.joint_kp[j] > 0.0f && c.joint_kd[j] > 0.0f);
     CHECK(c.reserved[0] == 0 && c.reserved[1] == 0 && c.reserved[2] == 0);
+    /* the newer fields (after `reserved`): within the ranges the library validates */
+    CHECK(offsetof(physiinter_tracker_config, part_assist) == OLD_CONFIG_SIZE);
+    CHECK(c.part_assist >= 0.0f && c.part_assist <= 1.0f && c.part_vertical >= 0.0f && c.part_vertical <= 1.0f);
+    CHECK(c.foot_assist_gain >= 0.0f && c.contact_margin >= 0.0f && c.contact_margin <= 1.0f);
+    CHECK(c.ground_lift >= -0.05f && c.ground_lift <= 0.05f);
+    CHECK(c.ground_contact_hz >= 1.0f && c.body_contact_hz >= 1.0f);
+    CHECK(c.clip_smoothing_frames >= 0.0f && c.clip_smoothing_frames <= 30.0f);
+    CHECK(c.foot_lock_speed > 0.0f && c.foot_lock_height > 0.0f && c.foot_lock_blend_frames >= 0.0f);
+    CHECK(c.output_from_positions <= 1);
+    CHECK(c.reserved2[0] == 0 && c.reserved2[1] == 0 && c.reserved2[2] == 0);
     CHECK_ERR(physiinter_tracker_config_default(NULL), PHYSIINTER_NULL_ARGUMENT, "out");
     /* The default struct is accepted as is (round trip through the Rust config). */
     CHECK_STATUS(physiinter_body_model_new(&c, &m), PHYSIINTER_OK);
@@ -158,7 +184,42 @@ static void test_config(void) {
     c2 = c;
     c2.reserved[1] = 1;
     CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "reserved");
+    /* the newer fields: each bad value names its field */
+    c2 = c;
+    c2.foot_lock_speed = NAN;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_NON_FINITE, "foot_lock_speed");
+    c2 = c;
+    c2.clip_smoothing_frames = INFINITY;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_NON_FINITE, "clip_smoothing_frames");
+    c2 = c;
+    c2.part_assist = 1.5f;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "part_assist");
+    c2 = c;
+    c2.ground_lift = 0.2f;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "ground_lift");
+    c2 = c;
+    c2.ground_contact_hz = 0.0f;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "ground_contact_hz");
+    c2 = c;
+    c2.foot_lock_blend_frames = -1.0f;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "foot_lock_blend_frames");
+    c2 = c;
+    c2.output_from_positions = 2;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "output_from_positions");
+    c2 = c;
+    c2.reserved2[2] = 1;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "reserved2");
+    /* a size that ends inside a newer field is refused */
+    c2 = c;
+    c2.struct_size = OLD_CONFIG_SIZE + 2;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_STRUCT_SIZE, "struct_size");
     CHECK(m == (const physiinter_body_model *)&c2);
+    /* An older caller's struct (the layout that ended at `reserved`): accepted, and the bytes
+     * after it are not read (they hold values that would be refused). */
+    old_layout_config(&c, &c2);
+    CHECK_STATUS(physiinter_body_model_new(&c2, &m), PHYSIINTER_OK);
+    CHECK(m != (const physiinter_body_model *)&c2);
+    physiinter_body_model_free(m);
     CHECK_ERR(physiinter_body_model_new(&c, NULL), PHYSIINTER_NULL_ARGUMENT, "out_model");
     physiinter_body_model_free(NULL);
 }
@@ -174,6 +235,40 @@ static float standing_height(physiinter_tracker *t) {
                                                    b.out_local, ROT, b.vel, 3),
                  PHYSIINTER_OK);
     return b.pos[1];
+}
+
+/* The newer per-tick fields reach the simulation: a raised ground lifts the standing body by
+ * as much, and output_from_positions = 0 changes the output pose of a moving body. */
+static void test_newer_fields(const physiinter_body_model *model, float h) {
+    physiinter_tracker_config c;
+    physiinter_tracker *t = NULL, *t0 = NULL;
+    bufs b, b0;
+    float lifted;
+    int i, differs = 0;
+    physiinter_tracker_config_default(&c);
+    c.ground_lift += 0.03f;
+    CHECK_STATUS(physiinter_tracker_new(model, &c, 1, &t), PHYSIINTER_OK);
+    lifted = standing_height(t);
+    physiinter_tracker_free(t);
+    printf("   ground_lift +0.03 m: standing pelvis %.4f m -> %.4f m\n", (double)h, (double)lifted);
+    CHECK(fabsf((lifted - h) - 0.03f) < 0.005f);
+
+    physiinter_tracker_config_default(&c);
+    CHECK(c.output_from_positions == 1);
+    c.output_from_positions = 0;
+    t = NULL;
+    CHECK_STATUS(physiinter_tracker_new(model, &c, AG, &t), PHYSIINTER_OK);
+    CHECK_STATUS(physiinter_tracker_new(model, NULL, AG, &t0), PHYSIINTER_OK);
+    for (i = 0; i < 20; i++) {
+        bent_targets(&b, h, (float)i * DT);
+        bent_targets(&b0, h, (float)i * DT);
+        CHECK_STATUS(step_rot(t, &b, DT), PHYSIINTER_OK);
+        CHECK_STATUS(step_rot(t0, &b0, DT), PHYSIINTER_OK);
+    }
+    differs = memcmp(b.out_local, b0.out_local, sizeof b.out_local) != 0;
+    CHECK(differs);
+    physiinter_tracker_free(t);
+    physiinter_tracker_free(t0);
 }
 
 static void test_bad_input(const physiinter_body_model *model, float h) {
@@ -194,6 +289,12 @@ static void test_bad_input(const physiinter_body_model *model, float h) {
               PHYSIINTER_INVALID_HANDLE, "physiinter_body_model");
     c.struct_size = 3;
     CHECK_ERR(physiinter_tracker_new(model, &c, AG, &t2), PHYSIINTER_INVALID_STRUCT_SIZE, "struct_size");
+    physiinter_tracker_config_default(&c);
+    c.foot_lock_height = NAN;
+    CHECK_ERR(physiinter_tracker_new(model, &c, AG, &t2), PHYSIINTER_NON_FINITE, "foot_lock_height");
+    c.foot_lock_height = 0.05f;
+    c.output_from_positions = 2;
+    CHECK_ERR(physiinter_tracker_new(model, &c, AG, &t2), PHYSIINTER_INVALID_ARGUMENT, "output_from_positions");
     CHECK(t2 == (physiinter_tracker *)&h);
     CHECK_ERR(physiinter_tracker_new(model, NULL, AG, NULL), PHYSIINTER_NULL_ARGUMENT, "out_tracker");
     CHECK_STATUS(physiinter_tracker_new(model, NULL, AG, &t), PHYSIINTER_OK);
@@ -414,6 +515,27 @@ static void test_determinism_and_rollback(const physiinter_body_model *model, fl
                     memcmp(b1.vel, b2.vel, sizeof b1.vel) == 0;
     }
     CHECK(identical); /* NULL config and the default struct: the same simulation, bit for bit */
+    {
+        /* An old-layout struct: the library's defaults for the newer fields, bit for bit. */
+        physiinter_tracker_config old;
+        physiinter_tracker *t3 = NULL, *t4 = NULL;
+        bufs b3, b4;
+        int same = 1;
+        old_layout_config(&c, &old);
+        CHECK_STATUS(physiinter_tracker_new(model, &old, AG, &t3), PHYSIINTER_OK);
+        CHECK_STATUS(physiinter_tracker_new(model, &c, AG, &t4), PHYSIINTER_OK);
+        for (i = 0; i < 30; i++) {
+            bent_targets(&b4, h, (float)i * DT);
+            bent_targets(&b3, h, (float)i * DT);
+            CHECK_STATUS(step_rot(t4, &b4, DT), PHYSIINTER_OK);
+            CHECK_STATUS(step_rot(t3, &b3, DT), PHYSIINTER_OK);
+            same = same && memcmp(b4.pos, b3.pos, sizeof b4.pos) == 0 &&
+                   memcmp(b4.out_local, b3.out_local, sizeof b4.out_local) == 0;
+        }
+        CHECK(same);
+        physiinter_tracker_free(t3);
+        physiinter_tracker_free(t4);
+    }
     /* the motion really moved the joints (so equality above is not trivial) */
     CHECK(fabsf(b1.out_local[4 * 4] ) > 0.01f || fabsf(b1.out_local[4 * 5]) > 0.01f);
 
@@ -486,6 +608,12 @@ static void test_map_clip(const physiinter_body_model *model, const char *dir) {
     physiinter_tracker_config_default(&c);
     c.fail_mean_error = -1.0f;
     CHECK_ERR(physiinter_map_clip(model, &c, clip, &out2, NULL), PHYSIINTER_INVALID_ARGUMENT, "fail_mean_error");
+    physiinter_tracker_config_default(&c);
+    c.foot_lock_speed = NAN;
+    CHECK_ERR(physiinter_map_clip(model, &c, clip, &out2, NULL), PHYSIINTER_NON_FINITE, "foot_lock_speed");
+    c.foot_lock_speed = 0.5f;
+    c.reserved2[0] = 3;
+    CHECK_ERR(physiinter_map_clip(model, &c, clip, &out2, NULL), PHYSIINTER_INVALID_ARGUMENT, "reserved2");
     CHECK(out2 == (const physiinter_clip *)dir);
     /* the real thing */
     CHECK_STATUS(physiinter_map_clip(model, NULL, clip, &out, &rep), PHYSIINTER_OK);
@@ -512,10 +640,20 @@ static void test_map_clip(const physiinter_body_model *model, const char *dir) {
            (double)err, n);
     free(json);
     physiinter_report_free(rep);
-    /* without a report */
-    physiinter_clip_free(out);
-    out = NULL;
-    CHECK_STATUS(physiinter_map_clip(model, NULL, clip, &out, NULL), PHYSIINTER_OK);
+    /* without a report, and with the per-clip-only fields changed (no foot locking, no
+     * smoothing): they reach the mapping, so the result differs from the default one */
+    physiinter_tracker_config_default(&c);
+    c.foot_lock_speed = 0.0f;
+    c.clip_smoothing_frames = 0.0f;
+    out2 = NULL;
+    CHECK_STATUS(physiinter_map_clip(model, &c, clip, &out2, NULL), PHYSIINTER_OK);
+    if (out2) {
+        float d = 0.0f;
+        CHECK_STATUS(physiinter_clip_tracking_error(out, out2, &d), PHYSIINTER_OK);
+        printf("   map_clip without foot locking and smoothing: %.2f mm from the default result\n", (double)d);
+        CHECK(d > 0.0f);
+        physiinter_clip_free(out2);
+    }
     physiinter_clip_free(out);
     physiinter_clip_free(clip);
 }
@@ -533,6 +671,7 @@ int main(int argc, char **argv) {
     physiinter_tracker_free(probe);
     printf("   rest pelvis height on the ground: %.3f m\n", (double)h);
     CHECK(h > 0.8f && h < 1.0f);
+    test_newer_fields(model, h);
     test_bad_input(model, h);
     test_standing(model, h);
     test_determinism_and_rollback(model, h);

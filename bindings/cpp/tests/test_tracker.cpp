@@ -1,7 +1,7 @@
 // Test of the tracker part of bindings/cpp/physiinter.hpp: move-only BodyModel and Tracker,
 // exceptions carrying status and message (and the tracker unchanged after them), a standing
-// run, state get/set, and map_clip on a CMU pair. Run by tests/hosts/run.sh (plain, CMake, and
-// under ASan+UBSan). argv[1]: the CMU data folder.
+// run, state get/set, and map_clip on a CMU pair (also with a newer config field set). Run by
+// tests/hosts/run.sh (plain, CMake, and under ASan+UBSan). argv[1]: the CMU data folder.
 #include "physiinter.hpp"
 
 #include <cmath>
@@ -113,6 +113,23 @@ int main(int argc, char **argv) {
     CHECK(json.find("\"tracking_error_mm\"") != std::string::npos);
     const float err = clip.tracking_error_mm(m.clip);
     CHECK(err > 0.0f && err < 150.0f);
+
+    // the newer config fields: per-clip foot locking off changes the result; a bad value
+    // throws with the field's name
+    physiinter_tracker_config no_lock = physiinter::tracker_config_default();
+    no_lock.foot_lock_speed = 0.0f;
+    physiinter::Mapped m2 = physiinter::map_clip(model, clip, &no_lock);
+    CHECK(m.clip.tracking_error_mm(m2.clip) > 0.0f);
+    physiinter_tracker_config bad_cfg = physiinter::tracker_config_default();
+    bad_cfg.output_from_positions = 2;
+    threw = false;
+    try {
+        physiinter::Tracker::create(model, 1, &bad_cfg);
+    } catch (const physiinter::Error &e) {
+        threw = e.status() == PHYSIINTER_INVALID_ARGUMENT &&
+                std::string(e.what()).find("output_from_positions") != std::string::npos;
+    }
+    CHECK(threw);
 
     if (failures) {
         std::fprintf(stderr, "test_tracker: %d failure(s)\n", failures);

@@ -158,6 +158,19 @@ class physiinter_tracker_config(Structure):
         ("joint_kd", c_float * 24),
         ("velocity_feedforward", c_uint8),
         ("reserved", c_uint8 * 3),
+        ("part_assist", c_float),
+        ("part_vertical", c_float),
+        ("foot_assist_gain", c_float),
+        ("contact_margin", c_float),
+        ("ground_lift", c_float),
+        ("ground_contact_hz", c_float),
+        ("body_contact_hz", c_float),
+        ("clip_smoothing_frames", c_float),
+        ("foot_lock_speed", c_float),
+        ("foot_lock_height", c_float),
+        ("foot_lock_blend_frames", c_float),
+        ("output_from_positions", c_uint8),
+        ("reserved2", c_uint8 * 3),
     ]
 
 

@@ -20,6 +20,10 @@ from .errors import StructSizeError
 
 _FP = POINTER(c_float)
 ConfigLike = Optional[Union[Mapping, "N.physiinter_tracker_config"]]
+#: The 0/1 (`uint8_t`) fields of the config struct, shown as bools.
+_BOOL_FIELDS = ("velocity_feedforward", "output_from_positions")
+#: The layout fields of the config struct (not settings).
+_LAYOUT_FIELDS = ("struct_size", "reserved", "reserved2")
 
 
 def tracker_config_default() -> dict:
@@ -29,11 +33,10 @@ def tracker_config_default() -> dict:
     check(N.native().tracker_config_default(byref(c)), "tracker_config_default")
     out = {}
     for name, _ in c._fields_:
-        if name in ("struct_size", "reserved"):
+        if name in _LAYOUT_FIELDS:
             continue
         v = getattr(c, name)
-        out[name] = list(v) if name.startswith("joint_") else v
-    out["velocity_feedforward"] = bool(out["velocity_feedforward"])
+        out[name] = list(v) if name.startswith("joint_") else bool(v) if name in _BOOL_FIELDS else v
     return out
 
 
@@ -48,7 +51,7 @@ def _config(config: ConfigLike):
         raise TypeError(f"config must be a dict of tracker settings, not {type(config).__name__}")
     c = N.physiinter_tracker_config()
     check(N.native().tracker_config_default(byref(c)), "tracker_config_default")
-    known = {name for name, _ in c._fields_} - {"struct_size", "reserved"}
+    known = {name for name, _ in c._fields_} - set(_LAYOUT_FIELDS)
     for k, v in config.items():
         if k not in known:
             raise KeyError(f"unknown tracker config field {k!r} (known: {', '.join(sorted(known))})")
@@ -61,7 +64,7 @@ def _config(config: ConfigLike):
             if int(v) < 0:
                 raise ValueError(f"config[{k!r}] must be >= 0, got {v}")
             setattr(c, k, int(v))
-        elif k == "velocity_feedforward":
+        elif k in _BOOL_FIELDS:
             setattr(c, k, 1 if v else 0)
         else:
             setattr(c, k, float(v))

@@ -27,7 +27,7 @@ def test_struct_sizes_are_checked_at_load():
     assert N.library_struct_size(lib, N.physiinter_agent_status, None) == ctypes.sizeof(N.physiinter_agent_status)
 
     class short_config(ctypes.Structure):  # deliberately wrong: no per-joint gains
-        _fields_ = N.physiinter_tracker_config._fields_[:-4] + N.physiinter_tracker_config._fields_[-2:]
+        _fields_ = [f for f in N.physiinter_tracker_config._fields_ if f[0] not in ("joint_kp", "joint_kd")]
 
     with pytest.raises(physiinter.StructSizeError, match="refusing to load"):
         N.check_struct_size(lib, short_config, "physiinter_tracker_config_default")
@@ -49,6 +49,50 @@ def test_config_default_and_overrides():
         physiinter.Tracker(1, config={"no_such_gain": 1.0})
     with pytest.raises(TypeError):
         physiinter.Tracker(1, config=[1, 2])
+
+
+NEWER_FIELDS = ("part_assist", "part_vertical", "foot_assist_gain", "contact_margin", "ground_lift",
+                "ground_contact_hz", "body_contact_hz", "clip_smoothing_frames", "foot_lock_speed",
+                "foot_lock_height", "foot_lock_blend_frames", "output_from_positions")
+
+
+def test_config_exposes_the_newer_fields():
+    d = physiinter.tracker_config_default()
+    assert set(NEWER_FIELDS) <= set(d) and not any(k.startswith("reserved") for k in d)
+    assert isinstance(d["output_from_positions"], bool)
+    # in the ranges TrackerConfig::validate accepts (the dict is the library's own defaults)
+    assert 0 <= d["part_assist"] <= 1 and 0 <= d["part_vertical"] <= 1
+    assert -0.05 <= d["ground_lift"] <= 0.05 and d["ground_contact_hz"] >= 1 and d["body_contact_hz"] >= 1
+    assert 0 < d["foot_lock_speed"] <= 100 and 0 < d["foot_lock_height"] <= 1
+    # each is passed through: a bad value is refused by name
+    for k, v, err in [("foot_lock_speed", float("nan"), physiinter.NonFiniteError),
+                      ("part_assist", 1.5, physiinter.InvalidArgumentError),
+                      ("ground_lift", 0.2, physiinter.InvalidArgumentError),
+                      ("body_contact_hz", 0.0, physiinter.InvalidArgumentError),
+                      ("foot_lock_blend_frames", -1.0, physiinter.InvalidArgumentError)]:
+        with pytest.raises(err, match=k):
+            physiinter.Tracker(1, config={k: v})
+    # output_from_positions goes through as 0/1 and is accepted both ways
+    with physiinter.Tracker(1, config={"output_from_positions": False}) as t:
+        assert t.agents == 1
+
+
+def standing_pelvis_height(config):
+    """Pelvis height of the rest pose put on the ground (reset at y = 0 lifts it onto the
+    simulated ground), read back after one 1 ms tick."""
+    with physiinter.Tracker(1, config=config) as t:
+        root, local = rest_targets(1)
+        t.reset(0, [0.0, 0.0, 0.0], local[0])
+        pos, _, _ = t.step(root, local, 0.001)
+        return float(pos[0, 0, 1])
+
+
+def test_ground_lift_reaches_the_simulation():
+    d = physiinter.tracker_config_default()
+    base = standing_pelvis_height(None)
+    lifted = standing_pelvis_height({"ground_lift": d["ground_lift"] + 0.03})
+    assert abs(standing_pelvis_height(d) - base) < 1e-6  # the defaults dict is the defaults
+    assert abs((lifted - base) - 0.03) < 0.005, (base, lifted)
 
 
 def test_standing_run_stays_upright_and_deterministic():
@@ -153,7 +197,13 @@ def test_map_clip_on_a_cmu_pair(cmu):
     with physiinter.BodyModel() as m:
         out2, _ = physiinter.map_clip(clip, {"gain_scale": 1.0}, model=m)
         assert np.array_equal(out2.positions(), p)  # deterministic
+    # the per-clip-only fields reach the mapping: no foot locking / no smoothing change the output
+    no_lock, _ = physiinter.map_clip(clip, {"foot_lock_speed": 0.0})
+    no_smooth, _ = physiinter.map_clip(clip, {"clip_smoothing_frames": 0.0})
+    assert not np.array_equal(no_lock.positions(), p) and not np.array_equal(no_smooth.positions(), p)
     with pytest.raises(physiinter.InvalidArgumentError, match="fail_mean_error"):
         physiinter.map_clip(clip, {"fail_mean_error": -1})
+    with pytest.raises(physiinter.NonFiniteError, match="foot_lock_speed"):
+        physiinter.map_clip(clip, {"foot_lock_speed": float("inf")})
     with pytest.raises(TypeError):
         physiinter.map_clip("clip.bvh")
