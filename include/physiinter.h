@@ -345,7 +345,7 @@ typedef struct physiinter_tracker_config {
     // Internal physics rate, Hz (10..2000). A tick of `dt` seconds runs
     // `max(1, round(dt * physics_hz))` physics steps.
     float physics_hz;
-    // Solver iterations per physics step (1..64).
+    // Solver iterations (substeps) per physics step (1..64); see `solver_pgs_iterations`.
     uint32_t solver_iterations;
     // Rotational inertia added to every body part, kg·m² (0..10).
     float armature;
@@ -427,6 +427,8 @@ typedef struct physiinter_tracker_config {
     float foot_lock_height;
     // Per-clip foot locking: frames over which a hold blends in and out (0..30).
     float foot_lock_blend_frames;
+    // Projected Gauss–Seidel passes per solver iteration (1..64).
+    uint32_t solver_pgs_iterations;
     // 1 = output pose solved by IK from the simulated part positions (planted simulated feet
     // stay planted), 0 = the simulated local rotations as they are.
     uint8_t output_from_positions;

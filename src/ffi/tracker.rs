@@ -72,7 +72,7 @@ pub struct physiinter_tracker_config {
     /// Internal physics rate, Hz (10..2000). A tick of `dt` seconds runs
     /// `max(1, round(dt * physics_hz))` physics steps.
     pub physics_hz: f32,
-    /// Solver iterations per physics step (1..64).
+    /// Solver iterations (substeps) per physics step (1..64); see `solver_pgs_iterations`.
     pub solver_iterations: u32,
     /// Rotational inertia added to every body part, kg·m² (0..10).
     pub armature: f32,
@@ -156,6 +156,8 @@ pub struct physiinter_tracker_config {
     pub foot_lock_height: f32,
     /// Per-clip foot locking: frames over which a hold blends in and out (0..30).
     pub foot_lock_blend_frames: f32,
+    /// Projected Gauss–Seidel passes per solver iteration (1..64).
+    pub solver_pgs_iterations: u32,
     /// 1 = output pose solved by IK from the simulated part positions (planted simulated feet
     /// stay planted), 0 = the simulated local rotations as they are.
     pub output_from_positions: u8,
@@ -208,6 +210,7 @@ impl physiinter_tracker_config {
             foot_lock_speed: c.foot_lock_speed,
             foot_lock_height: c.foot_lock_height,
             foot_lock_blend_frames: c.foot_lock_blend_frames,
+            solver_pgs_iterations: c.solver_pgs_iterations.min(u32::MAX as usize) as u32,
             output_from_positions: c.output_from_positions as u8,
             reserved2: [0; 3],
         }
@@ -273,6 +276,7 @@ impl physiinter_tracker_config {
         c.foot_lock_speed = self.foot_lock_speed;
         c.foot_lock_height = self.foot_lock_height;
         c.foot_lock_blend_frames = self.foot_lock_blend_frames;
+        c.solver_pgs_iterations = self.solver_pgs_iterations as usize;
         c.output_from_positions = self.output_from_positions == 1;
         c.validate()?;
         Ok(c)
@@ -798,6 +802,7 @@ mod tests {
         let mut r = d.clone();
         r.physics_hz = 120.0;
         r.solver_iterations = 5;
+        r.solver_pgs_iterations = 2;
         r.armature = 0.07;
         r.gravity = 9.5;
         r.body_mass = 65.0;
@@ -913,6 +918,7 @@ mod tests {
         check(&|b| b.ground_lift = 0.2, PHYSIINTER_INVALID_ARGUMENT, "ground_lift");
         check(&|b| b.ground_contact_hz = 0.0, PHYSIINTER_INVALID_ARGUMENT, "ground_contact_hz");
         check(&|b| b.clip_smoothing_frames = f32::INFINITY, PHYSIINTER_NON_FINITE, "clip_smoothing_frames");
+        check(&|b| b.solver_pgs_iterations = 0, PHYSIINTER_INVALID_ARGUMENT, "solver_pgs_iterations");
         check(&|b| b.output_from_positions = 2, PHYSIINTER_INVALID_ARGUMENT, "output_from_positions");
         check(&|b| b.reserved2[2] = 1, PHYSIINTER_INVALID_ARGUMENT, "reserved2");
     }

@@ -114,13 +114,14 @@ static int unchanged(physiinter_tracker *t, const float *before, size_t n, const
 #define OLD_CONFIG_SIZE 280u
 
 /* `*old` = `c` as a caller built against the first layout passes it: struct_size = the old
- * size, and after it in memory bytes that are invalid as newer fields (NaN, 7, nonzero
- * reserved2), which the library must not read. */
+ * size, and after it in memory bytes that are invalid as newer fields (NaN, 0 passes, 7,
+ * nonzero reserved2), which the library must not read. */
 static void old_layout_config(const physiinter_tracker_config *c, physiinter_tracker_config *old) {
     *old = *c;
     old->struct_size = OLD_CONFIG_SIZE;
     old->foot_lock_speed = NAN;
     old->ground_lift = 1.0f;
+    old->solver_pgs_iterations = 0;
     old->output_from_positions = 7;
     old->reserved2[0] = 1;
 }
@@ -149,6 +150,7 @@ static void test_config(void) {
     CHECK(c.ground_contact_hz >= 1.0f && c.body_contact_hz >= 1.0f);
     CHECK(c.clip_smoothing_frames >= 0.0f && c.clip_smoothing_frames <= 30.0f);
     CHECK(c.foot_lock_speed > 0.0f && c.foot_lock_height > 0.0f && c.foot_lock_blend_frames >= 0.0f);
+    CHECK(c.solver_pgs_iterations >= 1 && c.solver_pgs_iterations <= 64);
     CHECK(c.output_from_positions <= 1);
     CHECK(c.reserved2[0] == 0 && c.reserved2[1] == 0 && c.reserved2[2] == 0);
     CHECK_ERR(physiinter_tracker_config_default(NULL), PHYSIINTER_NULL_ARGUMENT, "out");
@@ -203,6 +205,9 @@ static void test_config(void) {
     c2 = c;
     c2.foot_lock_blend_frames = -1.0f;
     CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "foot_lock_blend_frames");
+    c2 = c;
+    c2.solver_pgs_iterations = 0;
+    CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "solver_pgs_iterations");
     c2 = c;
     c2.output_from_positions = 2;
     CHECK_ERR(physiinter_body_model_new(&c2, &m), PHYSIINTER_INVALID_ARGUMENT, "output_from_positions");

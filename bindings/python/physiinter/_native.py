@@ -169,6 +169,7 @@ class physiinter_tracker_config(Structure):
         ("foot_lock_speed", c_float),
         ("foot_lock_height", c_float),
         ("foot_lock_blend_frames", c_float),
+        ("solver_pgs_iterations", c_uint32),
         ("output_from_positions", c_uint8),
         ("reserved2", c_uint8 * 3),
     ]

@@ -60,7 +60,7 @@ def _config(config: ConfigLike):
             if len(vals) != N.NUM_JOINTS:
                 raise ValueError(f"config[{k!r}] needs {N.NUM_JOINTS} values, got {len(vals)}")
             getattr(c, k)[:] = vals
-        elif k in ("solver_iterations", "recovery_blend_ticks"):
+        elif k in ("solver_iterations", "solver_pgs_iterations", "recovery_blend_ticks"):
             if int(v) < 0:
                 raise ValueError(f"config[{k!r}] must be >= 0, got {v}")
             setattr(c, k, int(v))

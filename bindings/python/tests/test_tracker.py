@@ -53,13 +53,15 @@ def test_config_default_and_overrides():
 
 NEWER_FIELDS = ("part_assist", "part_vertical", "foot_assist_gain", "contact_margin", "ground_lift",
                 "ground_contact_hz", "body_contact_hz", "clip_smoothing_frames", "foot_lock_speed",
-                "foot_lock_height", "foot_lock_blend_frames", "output_from_positions")
+                "foot_lock_height", "foot_lock_blend_frames", "solver_pgs_iterations",
+                "output_from_positions")
 
 
 def test_config_exposes_the_newer_fields():
     d = physiinter.tracker_config_default()
     assert set(NEWER_FIELDS) <= set(d) and not any(k.startswith("reserved") for k in d)
     assert isinstance(d["output_from_positions"], bool)
+    assert isinstance(d["solver_pgs_iterations"], int) and 1 <= d["solver_pgs_iterations"] <= 64
     # in the ranges TrackerConfig::validate accepts (the dict is the library's own defaults)
     assert 0 <= d["part_assist"] <= 1 and 0 <= d["part_vertical"] <= 1
     assert -0.05 <= d["ground_lift"] <= 0.05 and d["ground_contact_hz"] >= 1 and d["body_contact_hz"] >= 1
@@ -69,7 +71,8 @@ def test_config_exposes_the_newer_fields():
                       ("part_assist", 1.5, physiinter.InvalidArgumentError),
                       ("ground_lift", 0.2, physiinter.InvalidArgumentError),
                       ("body_contact_hz", 0.0, physiinter.InvalidArgumentError),
-                      ("foot_lock_blend_frames", -1.0, physiinter.InvalidArgumentError)]:
+                      ("foot_lock_blend_frames", -1.0, physiinter.InvalidArgumentError),
+                      ("solver_pgs_iterations", 0, physiinter.InvalidArgumentError)]:
         with pytest.raises(err, match=k):
             physiinter.Tracker(1, config={k: v})
     # output_from_positions goes through as 0/1 and is accepted both ways
