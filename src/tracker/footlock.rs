@@ -36,6 +36,18 @@ pub struct FootLock {
     pub blend: f32,
 }
 
+/// What [`lock_feet`] did: joint-frames (ankle or toe, one frame) held, and how far the holds
+/// moved those joints horizontally from where the simulation put them.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FootLockStats {
+    /// Joint-frames held (with any weight).
+    pub held: usize,
+    /// Sum of the horizontal moves, metres.
+    pub shift_sum_m: f64,
+    /// Largest horizontal move, metres.
+    pub max_shift_m: f32,
+}
+
 /// One side's chain and the metric spheres that decide whether its ankle / toe is down.
 struct Side {
     hip: usize,
@@ -151,12 +163,19 @@ fn two_bone(h: Vec3, k: Vec3, a: Vec3, target: Vec3, g_hip: Quat, g_knee: Quat) 
 /// rotation tracks (root + 22 local rotations per frame) at `fps`; `reference` is the target
 /// clip they track (same persons and frames; `None`, or a clip of another shape, times the
 /// plants by the output's own joint speeds); frames marked in `skip` (person-major, e.g.
-/// failure frames) are left alone. Returns the number of joint-frames held.
-pub fn lock_feet(sk: &Skeleton, tracks: &mut [RotationTrack], fps: f32, lock: &FootLock, skip: &[bool], reference: Option<&Clip>) -> usize {
+/// failure frames) are left alone. Returns how many joint-frames were held and how far.
+pub fn lock_feet(
+    sk: &Skeleton,
+    tracks: &mut [RotationTrack],
+    fps: f32,
+    lock: &FootLock,
+    skip: &[bool],
+    reference: Option<&Clip>,
+) -> FootLockStats {
+    let mut stats = FootLockStats::default();
     if lock.speed.is_nan() || lock.speed <= 0.0 {
-        return 0;
+        return stats;
     }
-    let mut held = 0;
     for (p, track) in tracks.iter_mut().enumerate() {
         let nf = track.root.len();
         if nf < MIN_RUN_FRAMES {
@@ -239,21 +258,28 @@ pub fn lock_feet(sk: &Skeleton, tracks: &mut [RotationTrack], fps: f32, lock: &F
                     q[side.ankle] = a_new;
                     q[side.toe] = a_new + g_ankle_new * sk.offsets[side.toe];
                     let mut scratch = [Sphere::default(); NUM_SPHERES];
-                    (g_hip, g_knee, g_ankle_new, side_lowest(&q, side, &mut scratch))
+                    (g_hip, g_knee, g_ankle_new, side_lowest(&q, side, &mut scratch), a_new, q[side.toe])
                 };
                 // Moving the foot re-tilts the shin, which moves the heel sphere: keep the
                 // foot's lowest point at the height it had (contact and Float unchanged).
                 let low_before = side_lowest(&fpos, side, &mut spheres);
-                let (_, _, _, low_first) = solve(0.0);
-                let (g_hip, g_knee, g_ankle_new, _) = solve(low_before - low_first);
-                held += (wa > 0.0) as usize + (wt > 0.0) as usize;
+                let (_, _, _, low_first, _, _) = solve(0.0);
+                let (g_hip, g_knee, g_ankle_new, _, a_new, t_new) = solve(low_before - low_first);
+                for (held_w, before, after) in [(wa, a, a_new), (wt, t, t_new)] {
+                    if held_w > 0.0 {
+                        let d = Vec3::new(after.x - before.x, 0.0, after.z - before.z).length();
+                        stats.held += 1;
+                        stats.shift_sum_m += d as f64;
+                        stats.max_shift_m = stats.max_shift_m.max(d);
+                    }
+                }
                 local[side.hip] = (g_parent.inverse() * g_hip).normalize();
                 local[side.knee] = (g_hip.inverse() * g_knee).normalize();
                 local[side.ankle] = (g_knee.inverse() * g_ankle_new).normalize();
             }
         }
     }
-    held
+    stats
 }
 
 #[cfg(test)]

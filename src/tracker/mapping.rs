@@ -45,6 +45,17 @@ pub struct AssistReport {
     pub mean_torque_nm: f32,
 }
 
+/// How much foot locking edited the simulated motion (see [`crate::tracker::footlock`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct FootLockReport {
+    /// Share of the output's foot joint-frames (ankles and toes) held in place.
+    pub held_share: f32,
+    /// Mean horizontal move of a held joint from where the simulation put it, mm.
+    pub mean_shift_mm: f32,
+    /// Largest such move, mm.
+    pub max_shift_mm: f32,
+}
+
 /// Everything [`map_clip`] measured.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MapReport {
@@ -74,6 +85,8 @@ pub struct MapReport {
     pub hand_contact_frames: usize,
     /// Of those, the share where the output keeps that hand gap within 8 cm (1 when none).
     pub hand_contact_kept: f32,
+    /// Foot locking ([`TrackerConfig::foot_lock_speed`]): how much of the output it edited.
+    pub foot_lock: FootLockReport,
     /// Physics rate used, Hz.
     pub physics_hz: f32,
     /// Wall-clock seconds of the simulation loop.
@@ -146,7 +159,7 @@ pub fn map_clip(model: &BodyModel, cfg: &TrackerConfig, clip: &Clip) -> Result<(
         smooth_track(track, nf, cfg.clip_smoothing_frames);
     }
     let lock = FootLock { speed: cfg.foot_lock_speed, height: cfg.foot_lock_height, blend: cfg.foot_lock_blend_frames };
-    lock_feet(model.skeleton(), &mut tracks, fps, &lock, &affected, Some(clip));
+    let held = lock_feet(model.skeleton(), &mut tracks, fps, &lock, &affected, Some(clip));
     let wall = t0.elapsed().as_secs_f32();
     let mut out = Clip::from_rotations(model.skeleton(), fps, &tracks)?;
     out.text = clip.text.clone();
@@ -208,6 +221,11 @@ pub fn map_clip(model: &BodyModel, cfg: &TrackerConfig, clip: &Clip) -> Result<(
         contact_frames: mask.iter().filter(|&&m| m).count(),
         hand_contact_frames: hand_frames,
         hand_contact_kept: if hand_frames == 0 { 1.0 } else { kept as f32 / hand_frames as f32 },
+        foot_lock: FootLockReport {
+            held_share: held.held as f32 / (4 * np * nf) as f32,
+            mean_shift_mm: if held.held == 0 { 0.0 } else { (held.shift_sum_m / held.held as f64 * 1e3) as f32 },
+            max_shift_mm: held.max_shift_m * 1e3,
+        },
         physics_hz: cfg.physics_hz,
         wall_s: wall,
     };
@@ -322,6 +340,7 @@ mod tests {
                 x.skate_cm_s, y.skate_cm_s, x.pfc, y.pfc, x.interpenetration_cm3.unwrap_or(0.0), y.interpenetration_cm3.unwrap_or(0.0), x.jerk, y.jerk,
                 r.tracking_error_mm, r.success_rate, r.realtime_factor, r.hand_contact_frames, r.hand_contact_kept, r.assist.mean_force_fraction, r.assist.mean_up_fraction
             );
+            eprintln!("  foot lock: {:?}", r.foot_lock);
         }
     }
 }

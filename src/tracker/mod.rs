@@ -12,6 +12,6 @@ pub mod mapping;
 pub mod world;
 
 pub use body::{BodyModel, BodyPart, PartShape};
-pub use mapping::{map_clip, map_clips, AssistReport, FrameRange, MapReport};
+pub use mapping::{map_clip, map_clips, AssistReport, FootLockReport, FrameRange, MapReport};
 pub use config::{JointGains, TrackerConfig};
 pub use world::{AgentPose, AgentStatus, PoseOut, Targets, World, MAX_AGENTS, POSITION_FLOATS, ROTATION_FLOATS};
