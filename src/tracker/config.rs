@@ -1,13 +1,13 @@
 //! `TrackerConfig`: every gain, rate and limit of the physical-mapping tracker, with documented defaults.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::skeleton::NUM_JOINTS;
 
 /// Joint-motor gains of one joint: a force-based implicit spring toward the target local
 /// rotation (N·m/rad and N·m·s/rad).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointGains {
     /// Stiffness, N·m/rad.
     pub kp: f32,
@@ -16,7 +16,8 @@ pub struct JointGains {
 }
 
 /// Configuration of the tracker. `Default` gives the documented values; every field is used.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TrackerConfig {
     /// Internal physics rate, Hz (default 60). A tick of length `dt` runs
     /// `max(1, round(dt * physics_hz))` physics steps, with targets interpolated between ticks.
@@ -203,6 +204,47 @@ impl Default for TrackerConfig {
 }
 
 impl TrackerConfig {
+    /// This config with some fields replaced, by name (the field names above; `gains` is an
+    /// array of 24 `{"kp", "kd"}` objects), then validated. Values are JSON (`0.4`, `true`,
+    /// `[...]`). Errors name the unknown field, the value of the wrong type, or the first
+    /// field out of range; `self` is not changed.
+    ///
+    /// ```
+    /// # use physiinter::tracker::TrackerConfig;
+    /// let c = TrackerConfig::default().with_overrides([("foot_lock_speed", "0"), ("solver_iterations", "4")]).unwrap();
+    /// assert_eq!((c.foot_lock_speed, c.solver_iterations), (0.0, 4));
+    /// assert!(TrackerConfig::default().with_overrides([("no_such_gain", "1")]).is_err());
+    /// ```
+    pub fn with_overrides<'a>(&self, overrides: impl IntoIterator<Item = (&'a str, &'a str)>) -> Result<TrackerConfig> {
+        let mut v = serde_json::to_value(self).map_err(|e| Error::Runtime(format!("tracker config to JSON: {e}")))?;
+        let obj = v.as_object_mut().ok_or_else(|| Error::Runtime("tracker config is not a JSON object".into()))?;
+        for (key, value) in overrides {
+            let key = key.trim();
+            if !obj.contains_key(key) {
+                let mut names: Vec<&str> = obj.keys().map(String::as_str).collect();
+                names.sort_unstable();
+                return Err(Error::invalid(format!("unknown tracker config field `{key}`; the fields are: {}", names.join(", "))));
+            }
+            let parsed: serde_json::Value = serde_json::from_str(value.trim())
+                .map_err(|e| Error::invalid(format!("tracker config {key}: `{value}` is not a JSON value ({e})")))?;
+            obj.insert(key.to_string(), parsed);
+        }
+        let c: TrackerConfig =
+            serde_json::from_value(v).map_err(|e| Error::invalid(format!("tracker config: {e}")))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// [`Self::with_overrides`] from a JSON object of field names and values (e.g. the content
+    /// of a config file: `{"foot_lock_speed": 0, "physics_hz": 120}`).
+    pub fn with_json_overrides(&self, json: &str) -> Result<TrackerConfig> {
+        let v: serde_json::Value =
+            serde_json::from_str(json).map_err(|e| Error::invalid(format!("tracker config JSON: {e}")))?;
+        let obj = v.as_object().ok_or_else(|| Error::invalid("tracker config JSON must be an object of field names and values"))?;
+        let pairs: Vec<(String, String)> = obj.iter().map(|(k, x)| (k.clone(), x.to_string())).collect();
+        self.with_overrides(pairs.iter().map(|(k, x)| (k.as_str(), x.as_str())))
+    }
+
     /// Check every field; an error names the first bad one.
     pub fn validate(&self) -> Result<()> {
         let pos = |name: &str, v: f32, lo: f32, hi: f32| -> Result<()> {
@@ -263,5 +305,30 @@ impl TrackerConfig {
         }
         pos("placement_clearance", self.placement_clearance, 0.0, 1.0)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overrides_replace_named_fields_and_are_validated() {
+        let d = TrackerConfig::default();
+        let c = d.with_overrides([("foot_lock_speed", "0.25"), ("output_from_positions", "false")]).unwrap();
+        assert_eq!(c.foot_lock_speed, 0.25);
+        assert!(!c.output_from_positions);
+        assert_eq!(TrackerConfig { foot_lock_speed: d.foot_lock_speed, output_from_positions: true, ..c.clone() }, d);
+        let j = d.with_json_overrides(r#"{"physics_hz": 120, "solver_pgs_iterations": 2}"#).unwrap();
+        assert_eq!((j.physics_hz, j.solver_pgs_iterations), (120.0, 2));
+        let err = |r: Result<TrackerConfig>| r.unwrap_err().to_string();
+        let e = err(d.with_overrides([("foot_lock_sped", "1")]));
+        assert!(e.contains("unknown tracker config field `foot_lock_sped`") && e.contains("foot_lock_speed"), "{e}");
+        assert!(err(d.with_overrides([("physics_hz", "fast")])).contains("physics_hz"));
+        assert!(err(d.with_overrides([("solver_iterations", "2.5")])).contains("tracker config"));
+        assert!(err(d.with_overrides([("root_max_up", "1.5")])).contains("root_max_up"));
+        assert!(err(d.with_overrides([("solver_pgs_iterations", "0")])).contains("solver_pgs_iterations"));
+        assert!(err(d.with_json_overrides("[1, 2]")).contains("object"));
+        assert!(err(d.with_json_overrides("{")).contains("JSON"));
     }
 }

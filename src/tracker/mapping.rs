@@ -276,14 +276,19 @@ pub fn map_clips(model: &BodyModel, cfg: &TrackerConfig, clips: &[Clip]) -> Vec<
 mod tests {
     use super::*;
 
-    /// Development probe: map every CMU pair and print the report (`-- --ignored --nocapture`).
+    /// Development probe: map every CMU pair and print the report and diagnostics (`--
+    /// --ignored --nocapture`; `PI_CFG=field=value,...` changes the config, `PI_ONLY=08` maps one
+    /// take).
     #[test]
     #[ignore]
     fn probe_cmu_pairs() {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/cmu/");
         let pairs = [("20", "21", "02"), ("20", "21", "08"), ("20", "21", "11"), ("22", "23", "04"), ("22", "23", "08"), ("22", "23", "12"), ("22", "23", "16"), ("22", "23", "25")];
-        let mut cfg = TrackerConfig::default();
-        if let Ok(v) = std::env::var("PI_CFG") { for kv in v.split(',') { let (k, x) = kv.split_once('=').unwrap(); let x: f32 = x.parse().unwrap(); match k { "rkp" => cfg.root_kp = x, "rkd" => cfg.root_kd = x, "mh" => cfg.root_max_horizontal = x, "mu" => cfg.root_max_up = x, "gs" => cfg.gain_scale = x, "it" => cfg.solver_iterations = x as usize, "pgs" => cfg.solver_pgs_iterations = x as usize, "hz" => cfg.physics_hz = x, "rrkp" => cfg.root_rot_kp = x, "rrkd" => cfg.root_rot_kd = x, "mt" => cfg.root_max_torque = x, "arm" => cfg.armature = x, "ff" => cfg.velocity_feedforward = x > 0.5, "ff0" => cfg.foot_friction = x, "fr" => cfg.friction = x, "pa" => cfg.part_assist = x, "op" => cfg.output_from_positions = x > 0.5, "sm" => cfg.clip_smoothing_frames = x, "gl" => cfg.ground_lift = x, "ghz" => cfg.ground_contact_hz = x, "pv" => cfg.part_vertical = x, "fag" => cfg.foot_assist_gain = x, "fls" => cfg.foot_lock_speed = x, "flh" => cfg.foot_lock_height = x, "flb" => cfg.foot_lock_blend_frames = x, _ => panic!("{k}") } } }
+        // PI_CFG="field=value,field=value" changes TrackerConfig fields by name.
+        let cfg = match std::env::var("PI_CFG") {
+            Ok(v) => TrackerConfig::default().with_overrides(v.split(',').map(|kv| kv.split_once('=').expect("PI_CFG: field=value"))).unwrap(),
+            Err(_) => TrackerConfig::default(),
+        };
         let model = BodyModel::standard(&cfg).unwrap();
         let only = std::env::var("PI_ONLY").ok();
         for (a, b, t) in pairs {

@@ -41,6 +41,8 @@ struct TrackerArgs {
     /// Override the physics rate in Hz (default: the config's).
     #[arg(long)]
     physics_hz: Option<f32>,
+    #[command(flatten)]
+    config: super::map::ConfigArgs,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -140,7 +142,7 @@ pub(crate) fn tick_stats(cfg: &TrackerConfig, n: usize, ticks: usize) -> Result<
 }
 
 fn tracker(a: TrackerArgs) -> Result<()> {
-    let mut cfg = TrackerConfig::default();
+    let mut cfg = a.config.tracker_config()?;
     if let Some(i) = a.iterations {
         cfg.solver_iterations = i;
     }

@@ -31,17 +31,59 @@ pub struct Args {
     /// Print the report as one JSON object.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    config: ConfigArgs,
+}
+
+/// Tracker settings from the command line: the library defaults, then a JSON file of fields,
+/// then `--set` (shared by `map` and `bench tracker`).
+#[derive(ClapArgs)]
+pub struct ConfigArgs {
+    /// Tracker config field to change, `FIELD=JSON_VALUE` (repeatable; e.g. `--set
+    /// foot_lock_speed=0 --set solver_iterations=4`; field names as in `TrackerConfig`)
+    #[arg(long = "set", value_name = "FIELD=VALUE")]
+    set: Vec<String>,
+    /// JSON file with an object of tracker config fields to change (applied before `--set`)
+    #[arg(long = "config", value_name = "FILE")]
+    file: Option<PathBuf>,
+}
+
+impl ConfigArgs {
+    /// Whether any setting was given.
+    pub fn is_empty(&self) -> bool {
+        self.set.is_empty() && self.file.is_none()
+    }
+
+    /// The resulting, validated config.
+    pub fn tracker_config(&self) -> Result<TrackerConfig> {
+        let mut cfg = TrackerConfig::default();
+        if let Some(f) = &self.file {
+            let text = std::fs::read_to_string(f).map_err(|e| Error::io(f, e))?;
+            cfg = cfg.with_json_overrides(&text)?;
+        }
+        let mut pairs = Vec::new();
+        for kv in &self.set {
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| Error::invalid(format!("--set expects FIELD=VALUE, got `{kv}`")))?;
+            pairs.push((k, v));
+        }
+        cfg.with_overrides(pairs)
+    }
 }
 
 /// Run `physiinter map`.
 pub fn run(a: Args) -> Result<()> {
     if let Some(doc) = &a.doc {
+        if !a.config.is_empty() {
+            return Err(Error::invalid("--doc documents the default tracker config; --set/--config apply to mapping FILES"));
+        }
         return super::mapdoc::write_doc(doc, &a.data, a.fps);
     }
     let out_prefix = a.out.clone().ok_or_else(|| Error::invalid("-o OUT_PREFIX is required"))?;
     let opts = ImportOptions { target_fps: Some(a.fps), ..ImportOptions::default() };
+    let cfg = a.config.tracker_config()?;
     let clip = load_bvh_clip(&a.files, &opts)?;
-    let cfg = TrackerConfig::default();
     let model = BodyModel::standard(&cfg)?;
     let (out, rep) = map_clip(&model, &cfg, &clip)?;
     let written = save_bvh_clip(&out, &out_prefix)?;
