@@ -35,8 +35,11 @@ def evaluate(bundle: str, prompts, seeds: int, seconds: float, physics: bool) ->
                 m = dict(j["after"] if physics else j["before"])
                 m["raw_pos_rot_mpjpe_mm"] = j.get("raw_pos_rot_mpjpe_mm", float("nan"))
                 m["seconds_wall"] = j.get("seconds_wall", float("nan"))
+                m["prompt"] = p
                 rows.append(m)
-    return {k: float(np.mean([r[k] for r in rows if k in r])) for k in KEYS + ["seconds_wall"]} | {"n": len(rows)}
+    out = {k: float(np.mean([r[k] for r in rows if k in r])) for k in KEYS + ["seconds_wall"]} | {"n": len(rows)}
+    out["float_mm_per_prompt"] = {p: float(np.mean([r["float_mm"] for r in rows if r["prompt"] == p])) for p in prompts}
+    return out
 
 
 def main(argv=None) -> None:
@@ -57,6 +60,10 @@ def main(argv=None) -> None:
     for k, v in res.items():
         label = "physics on (product default)" if k == "physics" else "physics off (`--no-physics`)"
         lines.append(f"| {label} | " + " | ".join(f"{v[x]:.1f}" for x in KEYS) + f" | {v['seconds_wall']:.2f} |")
+    for k, v in res.items():
+        label = "after mapping" if k == "physics" else "without mapping"
+        per = "; ".join(f"{p}: {f:.1f}" for p, f in v["float_mm_per_prompt"].items())
+        lines += ["", f"Float {label} per prompt (mm, mean over seeds): {per}."]
     res["text"] = "\n".join(lines)
     res["prompts"] = PROMPTS
     Path(a.out).write_text(json.dumps(res, indent=1))

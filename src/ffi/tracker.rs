@@ -165,6 +165,24 @@ pub struct physiinter_tracker_config {
     pub reserved2: [u8; 3],
 }
 
+/// A C boolean field of the config: 0 or 1, anything else an error naming the field.
+fn flag(name: &str, v: u8) -> FfiResult<bool> {
+    match v {
+        0 => Ok(false),
+        1 => Ok(true),
+        _ => Err(FfiError::invalid(format!("config->{name} must be 0 or 1, got {v}"))),
+    }
+}
+
+/// A reserved field of the config, which must be zero.
+fn zero(name: &str, bytes: &[u8]) -> FfiResult<()> {
+    if bytes.iter().all(|&b| b == 0) {
+        Ok(())
+    } else {
+        Err(FfiError::invalid(format!("config->{name} must be zero")))
+    }
+}
+
 impl Default for physiinter_tracker_config {
     fn default() -> Self {
         Self::from_rust(&TrackerConfig::default())
@@ -221,24 +239,10 @@ impl physiinter_tracker_config {
     /// compiling when the tracker gains a field; `c_struct_exposes_every_tracker_config_field`
     /// then fails until the field is exposed here.)
     fn to_rust(self) -> FfiResult<TrackerConfig> {
-        if self.velocity_feedforward > 1 {
-            return Err(FfiError::invalid(format!(
-                "config->velocity_feedforward must be 0 or 1, got {}",
-                self.velocity_feedforward
-            )));
-        }
-        if self.reserved != [0; 3] {
-            return Err(FfiError::invalid("config->reserved must be zero"));
-        }
-        if self.output_from_positions > 1 {
-            return Err(FfiError::invalid(format!(
-                "config->output_from_positions must be 0 or 1, got {}",
-                self.output_from_positions
-            )));
-        }
-        if self.reserved2 != [0; 3] {
-            return Err(FfiError::invalid("config->reserved2 must be zero"));
-        }
+        let velocity_feedforward = flag("velocity_feedforward", self.velocity_feedforward)?;
+        zero("reserved", &self.reserved)?;
+        let output_from_positions = flag("output_from_positions", self.output_from_positions)?;
+        zero("reserved2", &self.reserved2)?;
         let mut c = TrackerConfig::default();
         c.physics_hz = self.physics_hz;
         c.solver_iterations = self.solver_iterations as usize;
@@ -264,7 +268,7 @@ impl physiinter_tracker_config {
             g.kp = self.joint_kp[j];
             g.kd = self.joint_kd[j];
         }
-        c.velocity_feedforward = self.velocity_feedforward == 1;
+        c.velocity_feedforward = velocity_feedforward;
         c.part_assist = self.part_assist;
         c.part_vertical = self.part_vertical;
         c.foot_assist_gain = self.foot_assist_gain;
@@ -277,7 +281,7 @@ impl physiinter_tracker_config {
         c.foot_lock_height = self.foot_lock_height;
         c.foot_lock_blend_frames = self.foot_lock_blend_frames;
         c.solver_pgs_iterations = self.solver_pgs_iterations as usize;
-        c.output_from_positions = self.output_from_positions == 1;
+        c.output_from_positions = output_from_positions;
         c.validate()?;
         Ok(c)
     }

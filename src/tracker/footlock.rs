@@ -16,7 +16,7 @@
 
 use glam::{Quat, Vec3};
 
-use crate::metrics::body::{body_spheres_into, Sphere, NUM_SPHERES};
+use crate::metrics::body::{body_spheres_into, Sphere, FOOT_SPHERES, NUM_SPHERES};
 use crate::motion::kinematics::forward;
 use crate::motion::{Clip, RotationTrack};
 use crate::skeleton::{joint, Skeleton, NUM_BODY_JOINTS, NUM_JOINTS};
@@ -64,16 +64,16 @@ const SIDES: [Side; 2] = [
         knee: joint::LEFT_KNEE,
         ankle: joint::LEFT_ANKLE,
         toe: joint::LEFT_FOOT,
-        ankle_spheres: [31, 32],
-        toe_spheres: [33, 34],
+        ankle_spheres: [FOOT_SPHERES[0], FOOT_SPHERES[1]],
+        toe_spheres: [FOOT_SPHERES[2], FOOT_SPHERES[3]],
     },
     Side {
         hip: joint::RIGHT_HIP,
         knee: joint::RIGHT_KNEE,
         ankle: joint::RIGHT_ANKLE,
         toe: joint::RIGHT_FOOT,
-        ankle_spheres: [41, 42],
-        toe_spheres: [43, 44],
+        ankle_spheres: [FOOT_SPHERES[4], FOOT_SPHERES[5]],
+        toe_spheres: [FOOT_SPHERES[6], FOOT_SPHERES[7]],
     },
 ];
 
