@@ -268,8 +268,16 @@ typedef struct physiinter_request {
     // positions (IK, then FK on the standard skeleton; default), 1 = from the predicted local
     // rotations and root position (FK).
     uint8_t from_rotations;
+    // 0 = put each person on the floor before the physical mapping (one vertical shift per
+    // person, reported as `ground_shift_mm`; default), 1 = keep the model's own heights.
+    // (Takes what was the first reserved byte: older callers' zeroed struct means the default.)
+    uint8_t keep_model_height;
+    // 0 = smooth the predicted joint positions over time before the clip is built (a Gaussian
+    // of σ = 1 frame, which brings the model's jitter to the level of motion capture;
+    // default), 1 = keep the model's frame-to-frame jitter. (Was a reserved byte.)
+    uint8_t keep_model_jitter;
     // Must be zero.
-    uint8_t reserved[6];
+    uint8_t reserved[4];
 } physiinter_request;
 
 // Progress of a generation.

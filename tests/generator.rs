@@ -187,6 +187,9 @@ fn bad_requests_are_clear_errors() {
         (Request { persons: Some(m.persons + 1), ..req("two people", 20, 0) }, "persons"),
         (Request { steps: Some(0), ..req("two people", 20, 0) }, "steps"),
         (Request { guidance: Some(f32::NAN), ..req("two people", 20, 0) }, "guidance"),
+        (Request { smoothing_frames: f32::NAN, ..req("two people", 20, 0) }, "smoothing_frames"),
+        (Request { smoothing_frames: -1.0, ..req("two people", 20, 0) }, "smoothing_frames"),
+        (Request { smoothing_frames: 11.0, ..req("two people", 20, 0) }, "smoothing_frames"),
         (req("two\0people", 20, 0), "NUL"),
     ];
     for (r, needle) in cases {
@@ -345,7 +348,8 @@ fn physics_is_on_by_default_and_reported() {
     assert!(clip.data().iter().all(|v| v.is_finite()));
     let (max, _) = clip.consistency(&Skeleton::standard());
     assert!(max < 2e-3, "mapped clip: positions and FK of rotations differ by {max} m");
-    assert_eq!(rep.before, map.before);
+    // `before` is the model's own clip; the mapping started from it grounded and smoothed.
+    assert_ne!(rep.before, map.before);
     assert_eq!(rep.after, map.after);
     assert!(rep.timings.physics_ms > 0.0);
     assert!(
@@ -357,8 +361,57 @@ fn physics_is_on_by_default_and_reported() {
     // The mapped clip differs from the kinematic one, and the whole pipeline is deterministic.
     let (kin, krep) = gen_ok(&g, &Request { physics: false, ..r.clone() });
     assert!(krep.mapping.is_none());
-    assert_eq!(krep.before, krep.after);
-    assert_eq!(krep.before, rep.before, "physics must start from the same kinematic clip");
+    assert_eq!(krep.after, map.before, "physics must start from the same kinematic clip");
+    assert_eq!(krep.before, rep.before);
     assert_ne!(kin.data(), clip.data());
     assert_eq!(gen_ok(&g, &r).0.data(), clip.data(), "same request + seed with physics");
+}
+
+/// Lowest body-sphere surface of every frame of person `p` (what Float and Penetration measure).
+fn lowest_surfaces(clip: &Clip, p: usize) -> Vec<f32> {
+    let b = physiinter::metrics::series::Bodies::of_clip(clip).unwrap();
+    (0..clip.frames()).map(|f| physiinter::metrics::body::lowest_surface(b.spheres(p, f))).collect()
+}
+
+#[test]
+fn clips_are_grounded_and_smoothed_by_default_and_both_can_be_kept_off() {
+    let g = generator();
+    let r = req("two people walk side by side", 60, 3);
+    assert!(r.ground && r.smoothing_frames == generator::DEFAULT_SMOOTHING_FRAMES);
+    let own_req = Request { ground: false, smoothing_frames: 0.0, ..r.clone() };
+    let (own, own_rep) = gen_ok(&g, &own_req);
+    assert_eq!(own_rep.ground_shift_mm, vec![0.0, 0.0]);
+    assert_eq!(own_rep.before, own_rep.after, "nothing may change the model's clip when both are off");
+
+    // Grounding alone: each person moves straight up or down by its reported shift, and then
+    // a tenth of its frames have the lowest sphere at or below the floor.
+    let (gr, gr_rep) = gen_ok(&g, &Request { smoothing_frames: 0.0, ..r.clone() });
+    assert_eq!(gr_rep.before, own_rep.before, "`before` describes the model's own clip");
+    for p in 0..2 {
+        let dy = gr_rep.ground_shift_mm[p] / 1e3;
+        assert!(dy.is_finite() && dy != 0.0, "person {p}: shift {dy}");
+        for f in 0..gr.frames() {
+            for j in 0..22 {
+                let d = gr.position(p, f, j) - own.position(p, f, j);
+                assert!(d.x.abs() < 1e-6 && d.z.abs() < 1e-6 && (d.y - dy).abs() < 1e-5, "person {p} frame {f} joint {j}: moved by {d}");
+            }
+            assert_eq!(gr.local_rotations(p, f), own.local_rotations(p, f));
+        }
+        let lows = lowest_surfaces(&gr, p);
+        let below = lows.iter().filter(|&&h| h <= 1e-5).count();
+        assert!((5..=8).contains(&below), "person {p}: {below} of 60 frames at or below the floor, expected about 6");
+    }
+
+    // Smoothing lowers the jitter of the model's clip; the default does both.
+    let (def, def_rep) = gen_ok(&g, &r);
+    assert!(
+        def_rep.after.jerk < 0.8 * gr_rep.after.jerk,
+        "smoothing must lower jerk: {} (smoothed) vs {} m/s³",
+        def_rep.after.jerk,
+        gr_rep.after.jerk
+    );
+    assert_ne!(def.data(), gr.data());
+    assert!(def_rep.ground_shift_mm.iter().all(|d| *d != 0.0));
+    let (max, _) = def.consistency(&Skeleton::standard());
+    assert!(max < 2e-3, "grounded, smoothed clip: positions and FK of rotations differ by {max} m");
 }

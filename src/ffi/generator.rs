@@ -133,8 +133,16 @@ pub struct physiinter_request {
     /// positions (IK, then FK on the standard skeleton; default), 1 = from the predicted local
     /// rotations and root position (FK).
     pub from_rotations: u8,
+    /// 0 = put each person on the floor before the physical mapping (one vertical shift per
+    /// person, reported as `ground_shift_mm`; default), 1 = keep the model's own heights.
+    /// (Takes what was the first reserved byte: older callers' zeroed struct means the default.)
+    pub keep_model_height: u8,
+    /// 0 = smooth the predicted joint positions over time before the clip is built (a Gaussian
+    /// of σ = 1 frame, which brings the model's jitter to the level of motion capture;
+    /// default), 1 = keep the model's frame-to-frame jitter. (Was a reserved byte.)
+    pub keep_model_jitter: u8,
     /// Must be zero.
-    pub reserved: [u8; 6],
+    pub reserved: [u8; 4],
 }
 
 impl Default for physiinter_request {
@@ -150,7 +158,9 @@ impl Default for physiinter_request {
             guidance: -1.0,
             physics: 1,
             from_rotations: 0,
-            reserved: [0; 6],
+            keep_model_height: 0,
+            keep_model_jitter: 0,
+            reserved: [0; 4],
         }
     }
 }
@@ -220,7 +230,7 @@ unsafe fn request_in(req: *const physiinter_request) -> FfiResult<Request> {
     }
     let r = unsafe { options_in(req, "request") }?;
     let text = unsafe { str_in(r.text, "request->text") }?;
-    if r.reserved != [0; 6] {
+    if r.reserved != [0; 4] {
         return Err(FfiError::invalid("request->reserved must be zero"));
     }
     if r.physics > 1 {
@@ -231,6 +241,11 @@ unsafe fn request_in(req: *const physiinter_request) -> FfiResult<Request> {
         1 => Reconstruction::Rotations,
         v => return Err(FfiError::invalid(format!("request->from_rotations must be 0 or 1, got {v}"))),
     };
+    for (name, v) in [("keep_model_height", r.keep_model_height), ("keep_model_jitter", r.keep_model_jitter)] {
+        if v > 1 {
+            return Err(FfiError::invalid(format!("request->{name} must be 0 or 1, got {v}")));
+        }
+    }
     if r.seconds.is_nan() || r.guidance.is_nan() {
         return Err(FfiError::invalid("request->seconds and request->guidance must not be NaN"));
     }
@@ -244,6 +259,8 @@ unsafe fn request_in(req: *const physiinter_request) -> FfiResult<Request> {
         guidance: (r.guidance >= 0.0).then_some(r.guidance),
         physics: r.physics == 1,
         reconstruction,
+        ground: r.keep_model_height == 0,
+        smoothing_frames: if r.keep_model_jitter == 0 { crate::generator::DEFAULT_SMOOTHING_FRAMES } else { 0.0 },
     })
 }
 

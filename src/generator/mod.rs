@@ -106,7 +106,29 @@ pub struct Request {
     pub physics: bool,
     /// How the clip is built from the raw prediction.
     pub reconstruction: Reconstruction,
+    /// Put each person's clip on the floor before the physical mapping
+    /// ([`post::ground_on_floor`]: one vertical shift per person, reported as
+    /// [`Report::ground_shift_mm`]); on by default. Off keeps the model's own heights.
+    pub ground: bool,
+    /// σ, in frames, of the zero-phase Gaussian smoothing of the predicted joint positions
+    /// before the clip is built ([`post::smooth_positions`]); 0 = none. Default
+    /// [`DEFAULT_SMOOTHING_FRAMES`].
+    pub smoothing_frames: f32,
 }
+
+/// Default [`Request::smoothing_frames`]: σ = 1 frame (33 ms at 30 fps).
+///
+/// The model's raw clips are 4–6× as jerky as real motion capture (mean joint jerk 700–1300
+/// m/s³ against 160–310 for the CMU clips, `docs/metrics-cmu.md`); σ = 1 frame brings them to
+/// 100–220, inside the capture range, and keeps 84 % of a 3 Hz motion's amplitude. σ = 1.5
+/// already smooths below real motion (26–89 m/s³). Measured on the evaluation prompts with the
+/// default bundle (`python3 -m training.evaluate`), with grounding: Float after physical
+/// mapping 12.8 mm without smoothing, 8.7 with σ = 1.
+pub const DEFAULT_SMOOTHING_FRAMES: f32 = 1.0;
+
+/// Largest accepted [`Request::smoothing_frames`] (σ = 10 frames, a third of a second, already
+/// flattens most motion).
+pub const MAX_SMOOTHING_FRAMES: f32 = 10.0;
 
 impl Request {
     /// A request for `text` with every other field default (model's persons, 5 s, seed 0,
@@ -122,6 +144,8 @@ impl Request {
             guidance: None,
             physics: true,
             reconstruction: Reconstruction::default(),
+            ground: true,
+            smoothing_frames: DEFAULT_SMOOTHING_FRAMES,
         }
     }
 }
@@ -215,13 +239,19 @@ pub struct Report {
     /// The raw prediction's pos-vs-rot MPJPE (mm): its position block vs FK of its rotation
     /// block (the paper's consistency metric; the returned clip is consistent by construction).
     pub raw_pos_rot_mpjpe_mm: f32,
-    /// Mean distance (mm) between the clip's positions (before physics) and the predicted ones.
+    /// Mean distance (mm) between the clip's positions (after smoothing, before grounding and
+    /// physics) and the predicted ones.
     pub reconstruction_shift_mm: f32,
+    /// Vertical shift (mm, + up) that put each person on the floor ([`Request::ground`]); zeros
+    /// when grounding was off.
+    pub ground_shift_mm: Vec<f32>,
     /// Whether physical mapping ran.
     pub physics: bool,
-    /// Metrics of the generated clip before physical mapping (DESIGN.md §5).
+    /// Metrics of the clip as built from the model's prediction, before grounding and physical
+    /// mapping (DESIGN.md §5). (`mapping.before` holds those of the mapping's input, the grounded
+    /// clip.)
     pub before: ClipMetrics,
-    /// Metrics of the returned clip (after physical mapping; equal to `before` when it is off).
+    /// Metrics of the returned clip (after grounding and physical mapping, whichever ran).
     pub after: ClipMetrics,
     /// The tracker's report (tracking error, success rate, assist, failures) when physics ran.
     pub mapping: Option<MapReport>,
@@ -358,6 +388,12 @@ impl Generator {
         if !guidance.is_finite() || !(0.0..=100.0).contains(&guidance) {
             return Err(Error::invalid(format!("guidance must be in [0, 100], got {guidance}")));
         }
+        if !(0.0..=MAX_SMOOTHING_FRAMES).contains(&req.smoothing_frames) {
+            return Err(Error::invalid(format!(
+                "smoothing_frames must be in [0, {MAX_SMOOTHING_FRAMES}], got {}",
+                req.smoothing_frames
+            )));
+        }
         Ok((persons, frames, steps, guidance))
     }
 
@@ -428,9 +464,17 @@ impl Generator {
         }
         let raw_clip = Clip::from_raw(m.fps, persons, frames, raw)?;
         let raw_mpjpe = raw_clip.consistency(&self.skeleton).1;
-        let mut clip =
-            post::build_clip(&self.skeleton, m.fps, persons, frames, raw_clip.data(), req.reconstruction)?;
+        let build = |data: &[f32]| post::build_clip(&self.skeleton, m.fps, persons, frames, data, req.reconstruction);
+        // `before` describes the model's own clip: built from the prediction as it is.
+        let mut clip = build(raw_clip.data())?;
+        let model_metrics = crate::metrics::compute(&clip)?;
+        if req.smoothing_frames > 0.0 {
+            let mut smoothed = raw_clip.data().to_vec();
+            post::smooth_positions(&mut smoothed, persons, frames, req.smoothing_frames);
+            clip = build(&smoothed)?;
+        }
         let shift = post::position_shift(&clip, raw_clip.data());
+        let ground_shift = if req.ground { post::ground_on_floor(&mut clip)? } else { vec![0.0; persons] };
         timings.post_ms = tp.elapsed().as_secs_f64() * 1e3;
 
         let (before, after, mapping) = if req.physics {
@@ -448,10 +492,9 @@ impl Generator {
                 ));
             }
             clip = mapped;
-            (rep.before.clone(), rep.after.clone(), Some(rep))
+            (model_metrics, rep.after.clone(), Some(rep))
         } else {
-            let m = crate::metrics::compute(&clip)?;
-            (m.clone(), m, None)
+            (model_metrics, crate::metrics::compute(&clip)?, None)
         };
         clip.text = Some(text.to_string());
         progress(&Progress::at(Stage::Done, ts.len(), ts.len()));
@@ -469,6 +512,7 @@ impl Generator {
             reconstruction: req.reconstruction,
             raw_pos_rot_mpjpe_mm: raw_mpjpe * 1e3,
             reconstruction_shift_mm: shift * 1e3,
+            ground_shift_mm: ground_shift.iter().map(|d| d * 1e3).collect(),
             physics: req.physics,
             before,
             after,

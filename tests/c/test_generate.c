@@ -164,6 +164,36 @@ int main(int argc, char **argv) {
         free(b);
     }
     physiinter_clip_free(again);
+
+    /* keep_model_height + keep_model_jitter: the model's own clip (not shifted onto the floor,
+       not smoothed) differs from the default one, and its report records no shift. */
+    physiinter_request own = req;
+    own.keep_model_height = 1;
+    own.keep_model_jitter = 1;
+    const physiinter_clip *ownclip = NULL;
+    const physiinter_report *ownrep = NULL;
+    CHECK_STATUS(physiinter_generate(gen, &own, NULL, NULL, &ownclip, &ownrep), PHYSIINTER_OK);
+    if (clip && ownclip) {
+        size_t na = 0;
+        physiinter_clip_positions(clip, NULL, 0, &na);
+        float *a = (float *)malloc(na * sizeof(float));
+        float *b = (float *)malloc(na * sizeof(float));
+        physiinter_clip_positions(clip, a, na, &na);
+        physiinter_clip_positions(ownclip, b, na, &na);
+        CHECK(memcmp(a, b, na * sizeof(float)) != 0);
+        free(a);
+        free(b);
+    }
+    if (ownrep) {
+        size_t nj = 0;
+        physiinter_report_json(ownrep, NULL, 0, &nj);
+        char *oj = (char *)malloc(nj + 1);
+        CHECK_STATUS(physiinter_report_json(ownrep, oj, nj + 1, &nj), PHYSIINTER_OK);
+        CHECK(strstr(oj, "\"ground_shift_mm\":[0.0,0.0]") != NULL);
+        free(oj);
+    }
+    physiinter_clip_free(ownclip);
+    physiinter_report_free(ownrep);
     physiinter_request one = req;
     one.persons = 1;
     one.frames = 0;
@@ -203,6 +233,19 @@ int main(int argc, char **argv) {
     CHECK_STATUS(physiinter_generate(gen, &r, NULL, NULL, &none, NULL), PHYSIINTER_INVALID_ARGUMENT);
     r = req;
     r.from_rotations = 7;
+    CHECK_STATUS(physiinter_generate(gen, &r, NULL, NULL, &none, NULL), PHYSIINTER_INVALID_ARGUMENT);
+    r = req;
+    r.keep_model_height = 2;
+    CHECK_STATUS(physiinter_generate(gen, &r, NULL, NULL, &none, NULL), PHYSIINTER_INVALID_ARGUMENT);
+    CHECK_STATUS(physiinter_generator_last_error(gen, msg, sizeof msg, &n), PHYSIINTER_OK);
+    CHECK(strstr(msg, "keep_model_height") != NULL);
+    r = req;
+    r.keep_model_jitter = 255;
+    CHECK_STATUS(physiinter_generate(gen, &r, NULL, NULL, &none, NULL), PHYSIINTER_INVALID_ARGUMENT);
+    CHECK_STATUS(physiinter_generator_last_error(gen, msg, sizeof msg, &n), PHYSIINTER_OK);
+    CHECK(strstr(msg, "keep_model_jitter") != NULL);
+    r = req;
+    r.reserved[3] = 1;
     CHECK_STATUS(physiinter_generate(gen, &r, NULL, NULL, &none, NULL), PHYSIINTER_INVALID_ARGUMENT);
     r = req;
     r.text = "\xff\xfe not utf-8";

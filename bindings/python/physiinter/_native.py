@@ -97,8 +97,10 @@ class physiinter_request(Structure):
         ("steps", c_uint32),
         ("guidance", c_float),
         ("physics", c_uint8),
-        ("reconstruction", c_uint8),
-        ("reserved", c_uint8 * 6),
+        ("reconstruction", c_uint8),  # C: from_rotations
+        ("keep_model_height", c_uint8),
+        ("keep_model_jitter", c_uint8),
+        ("reserved", c_uint8 * 4),
     ]
 
 

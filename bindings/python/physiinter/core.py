@@ -257,26 +257,38 @@ class Report:
         return f"<physiinter.Report {self.json[:120]}>"
 
 
-def _request(text, seconds, frames, seed, steps, guidance, physics, persons, reconstruction):
+_REQUEST_KEYS = ("seconds", "frames", "seed", "steps", "guidance", "physics", "persons",
+                 "reconstruction", "keep_model_height", "keep_model_jitter")
+
+
+def _request(text, **kw):
+    unknown = [k for k in kw if k not in _REQUEST_KEYS]
+    if unknown:
+        raise TypeError(f"unexpected arguments: {', '.join(unknown)}")
     n = N.native()
     req = N.physiinter_request()
     check(n.request_default(byref(req)))
     tb = _text_bytes(text, "text")
     req.text = tb
-    for name, v, typ in [("seconds", seconds, float), ("guidance", guidance, float)]:
+    for name in ("seconds", "guidance"):
+        v = kw.get(name)
         if v is not None:
             if not isinstance(v, (int, float)) or isinstance(v, bool):
                 raise TypeError(f"{name} must be a number, not {type(v).__name__}")
-            setattr(req, name, typ(v))
-    for name, v in [("frames", frames), ("seed", seed), ("steps", steps), ("persons", persons)]:
+            setattr(req, name, float(v))
+    for name in ("frames", "seed", "steps", "persons"):
+        v = kw.get(name)
         if v is not None:
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool):
                 raise TypeError(f"{name} must be an int, not {type(v).__name__}")
             if v < 0:
                 raise ValueError(f"{name} must be >= 0")
             setattr(req, name, int(v))
-    if physics is not None:
-        req.physics = 1 if physics else 0
+    for name in ("physics", "keep_model_height", "keep_model_jitter"):
+        v = kw.get(name)
+        if v is not None:
+            setattr(req, name, 1 if v else 0)
+    reconstruction = kw.get("reconstruction")
     if reconstruction is not None:
         codes = {"positions": N.RECONSTRUCT_POSITIONS, "rotations": N.RECONSTRUCT_ROTATIONS}
         if reconstruction not in codes:
@@ -325,15 +337,22 @@ class Generator(_Handle):
         physics: Optional[bool] = None,
         persons: Optional[int] = None,
         reconstruction: Optional[str] = None,
+        keep_model_height: Optional[bool] = None,
+        keep_model_jitter: Optional[bool] = None,
         progress: Optional[Callable[[Progress], Optional[bool]]] = None,
         report: bool = False,
     ):
         """Generate one clip, blocking (the GIL is released while the library works).
         `progress(p)` is called on this thread before each stage and after every denoising
         step; returning False cancels (CancelledError). An exception raised in `progress`
-        cancels and is re-raised here. Returns the Clip, or (Clip, Report) if `report`."""
-        req, _keep = _request(text, seconds, frames, seed, steps, guidance, physics, persons,
-                              reconstruction)
+        cancels and is re-raised here. Returns the Clip, or (Clip, Report) if `report`.
+        By default each person is put on the floor and the predicted positions are smoothed
+        over time (σ = 1 frame) before physics; `keep_model_height` / `keep_model_jitter`
+        turn those off (see `physiinter_request` in the C header)."""
+        req, _keep = _request(text, seconds=seconds, frames=frames, seed=seed, steps=steps,
+                              guidance=guidance, physics=physics, persons=persons,
+                              reconstruction=reconstruction, keep_model_height=keep_model_height,
+                              keep_model_jitter=keep_model_jitter)
         raised = []
         cb = N.progress_fn()  # NULL
         if progress is not None:
@@ -370,12 +389,7 @@ class Generator(_Handle):
     def submit(self, text: str, **kw) -> "Job":
         """Start a generation on a library worker thread; returns a Job at once. Keyword
         arguments as for `generate` (without progress/report)."""
-        req, _keep = _request(text, kw.pop("seconds", None), kw.pop("frames", None),
-                              kw.pop("seed", None), kw.pop("steps", None), kw.pop("guidance", None),
-                              kw.pop("physics", None), kw.pop("persons", None),
-                              kw.pop("reconstruction", None))
-        if kw:
-            raise TypeError(f"unexpected arguments: {', '.join(kw)}")
+        req, _keep = _request(text, **kw)
         out = POINTER(N.physiinter_job)()
         check(self._n.generate_submit(self.ptr, byref(req), byref(out)), "submit")
         return Job(out)

@@ -101,3 +101,22 @@ def test_generate_with_physics(generator):
                                    progress=lambda p: stages.append(p.stage), report=True)
     assert rep["physics"] is True and "physics" in stages
     assert clip.shape == (2, 32) and clip.metrics()["penetration_mm"] >= 0.0
+
+
+def test_keep_model_height_and_jitter(generator):
+    kw = dict(frames=40, seed=4, physics=False, report=True)
+    own, own_rep = generator.generate("two people walk", keep_model_height=True, keep_model_jitter=True, **kw)
+    ground, ground_rep = generator.generate("two people walk", keep_model_jitter=True, **kw)
+    assert own_rep["ground_shift_mm"] == [0.0, 0.0]
+    shift = np.array(ground_rep["ground_shift_mm"]) / 1e3
+    assert np.all(shift != 0.0)
+    # Grounding moves each person straight up or down by its reported shift.
+    d = ground.positions() - own.positions()
+    assert np.abs(d[..., [0, 2]]).max() < 1e-5
+    assert np.allclose(d[..., 1], shift[:, None, None], atol=1e-5)
+    # The default also smooths: a different clip with less jerk.
+    default, rep = generator.generate("two people walk", **kw)
+    assert not np.array_equal(default.positions(), ground.positions())
+    assert rep["after"]["jerk"] < ground_rep["after"]["jerk"]
+    with pytest.raises(TypeError, match="keep_model_heigth"):
+        generator.submit("two people walk", keep_model_heigth=True)

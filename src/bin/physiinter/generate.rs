@@ -38,6 +38,13 @@ pub struct Args {
     /// Build the clip from the predicted rotations instead of the predicted positions.
     #[arg(long)]
     pub from_rotations: bool,
+    /// Keep the model's own heights (no per-person shift onto the floor before physics).
+    #[arg(long)]
+    pub keep_model_height: bool,
+    /// σ in frames of the temporal smoothing of the predicted positions (0 = keep the model's
+    /// jitter).
+    #[arg(long, default_value_t = physiinter::generator::DEFAULT_SMOOTHING_FRAMES)]
+    pub smooth: f32,
     /// Model bundle folder (default: $PHYSIINTER_MODEL, else models/default).
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -98,6 +105,8 @@ pub fn run(a: Args) -> Result<()> {
         guidance: a.guidance,
         physics: !a.no_physics,
         reconstruction: if a.from_rotations { Reconstruction::Rotations } else { Reconstruction::Positions },
+        ground: !a.keep_model_height,
+        smoothing_frames: a.smooth,
     };
     let tty = std::io::stderr().is_terminal() && !a.json;
     let (clip, report) = gen.generate(&req, |p| {
