@@ -23,7 +23,10 @@ PROMPTS = PROMPTS_GENERIC + ["two people do jumping jacks in sync", "two people 
 
 
 def evaluate(bundle: str, prompts, seeds: int, seconds: float, physics: bool) -> dict:
-    rows = []
+    """Mean metrics over prompts x seeds, for both sides of each report: `before` (the model's
+    own clip) and `after` (the returned clip: grounded and smoothed, then mapped when
+    `physics`). Returns {"before": {...}, "after": {...}}."""
+    rows = {"before": [], "after": []}
     with tempfile.TemporaryDirectory() as tmp:
         for i, p in enumerate(prompts):
             for s in range(seeds):
@@ -32,14 +35,18 @@ def evaluate(bundle: str, prompts, seeds: int, seconds: float, physics: bool) ->
                 if not physics:
                     cmd.append("--no-physics")
                 j = json.loads(run(cmd, cwd=ROOT))
-                m = dict(j["after"] if physics else j["before"])
-                m["raw_pos_rot_mpjpe_mm"] = j.get("raw_pos_rot_mpjpe_mm", float("nan"))
-                m["seconds_wall"] = j.get("seconds_wall", float("nan"))
-                m["prompt"] = p
-                rows.append(m)
-    out = {k: float(np.mean([r[k] for r in rows if k in r])) for k in KEYS + ["seconds_wall"]} | {"n": len(rows)}
-    out["float_mm_per_prompt"] = {p: float(np.mean([r["float_mm"] for r in rows if r["prompt"] == p])) for p in prompts}
-    return out
+                for side, out in rows.items():
+                    m = dict(j[side])
+                    m["raw_pos_rot_mpjpe_mm"] = j.get("raw_pos_rot_mpjpe_mm", float("nan"))
+                    m["seconds_wall"] = j.get("seconds_wall", float("nan"))
+                    m["prompt"] = p
+                    out.append(m)
+    res = {}
+    for side, rs in rows.items():
+        out = {k: float(np.mean([r[k] for r in rs if k in r])) for k in KEYS + ["seconds_wall"]} | {"n": len(rs)}
+        out["float_mm_per_prompt"] = {p: float(np.mean([r["float_mm"] for r in rs if r["prompt"] == p])) for p in prompts}
+        res[side] = out
+    return res
 
 
 def main(argv=None) -> None:
@@ -50,18 +57,23 @@ def main(argv=None) -> None:
     ap.add_argument("--seconds", type=float, default=4.0)
     ap.add_argument("--no-physics-only", action="store_true")
     a = ap.parse_args(argv)
-    res = {"raw": evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, False)}
+    kin = evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, False)
+    res = {"raw": kin["before"], "post": kin["after"]}
     if not a.no_physics_only:
-        res["physics"] = evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, True)
+        res["physics"] = evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, True)["after"]
     hdr = "| output | pos-vs-rot MPJPE of the raw model output (mm) | MPJPE pos-vs-rot of the clip (mm) | Penetration (mm) | Float (mm) | Skate (cm/s) | Interpenetration (cm³) | jerk (m/s³) | wall s / clip |"
     lines = [f"`python3 -m training.evaluate {a.bundle} --seeds {a.seeds} --seconds {a.seconds:g}`: {len(PROMPTS)} prompts × "
              f"{a.seeds} seeds, {a.seconds:g} s clips, through `physiinter generate --json` (this 2-core machine).", "",
              hdr, "|---|---|---|---|---|---|---|---|---|"]
+    labels = {"raw": "the model's own clip (the report's `before`)",
+              "post": "grounded and smoothed, no physics (`--no-physics`)",
+              "physics": "grounded, smoothed and mapped (product default)"}
     for k, v in res.items():
-        label = "physics on (product default)" if k == "physics" else "physics off (`--no-physics`)"
+        label = labels[k]
         lines.append(f"| {label} | " + " | ".join(f"{v[x]:.1f}" for x in KEYS) + f" | {v['seconds_wall']:.2f} |")
     for k, v in res.items():
-        label = "after mapping" if k == "physics" else "without mapping"
+        label = {"raw": "of the model's own clips", "post": "grounded and smoothed, no physics",
+                 "physics": "after mapping"}[k]
         per = "; ".join(f"{p}: {f:.1f}" for p, f in v["float_mm_per_prompt"].items())
         lines += ["", f"Float {label} per prompt (mm, mean over seeds): {per}."]
     res["text"] = "\n".join(lines)

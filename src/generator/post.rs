@@ -11,14 +11,15 @@ use crate::skeleton::{Skeleton, NUM_BODY_JOINTS};
 /// need not agree.
 ///
 /// Measured (`physiinter bench generate --model models/default --compare 4 --json`, the trained
-/// default bundle, 4 prompts, 10 s two-person clips, physics on; raw pos-vs-rot MPJPE of the
-/// model output 55 mm): from positions / from rotations — distance of the clip's joints from the
-/// predicted positions 40 / 55 mm, foot contact before physics 37 / 42 mm, and after physics
-/// float 14.7 / 21.6 mm, skate 0.06 / 0.25 cm/s, penetration 0.14 / 0.20 mm, tracking error
-/// 106 / 105 mm, success 100 % both; rotations give slightly lower jerk (2187 vs 2324 m/s³) and
-/// pre-physics skate (18 vs 32 cm/s). Positions are the default: closer to what the model
-/// predicted and better after the physical mapping. Either way the returned clip is consistent
-/// (positions = FK of rotations, ~1e-4 mm).
+/// default bundle, 4 prompts, 10 s two-person clips, grounded, smoothed (σ = 1 frame) and
+/// mapped; raw pos-vs-rot MPJPE of the model output 55 mm): from positions / from rotations —
+/// distance of the clip's joints from the predicted positions 45 / 59 mm, foot contact of the
+/// model's own clip 37 / 42 mm, and after physics Float 11.4 / 19.0 mm, Skate 0.32 / 0.73 cm/s,
+/// Penetration 0.04 / 0.13 mm, tracking error 68 / 64 mm, success 100 % both; rotations give
+/// slightly lower jerk (2187 vs 2324 m/s³ before smoothing) and skate of the model's own clip
+/// (18 vs 32 cm/s). Positions are the default: closer to what the model predicted and better
+/// after the physical mapping. Either way the returned clip is consistent (positions = FK of
+/// rotations, ~1e-4 mm).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Reconstruction {
