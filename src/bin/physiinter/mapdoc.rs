@@ -166,20 +166,34 @@ pub fn write_doc(doc: &Path, data: &Path, fps: f32) -> Result<()> {
     let (hf, hk) = (sum(&|r| r.hand_contact_frames as f32), sum(&|r| r.hand_contact_kept * r.hand_contact_frames as f32));
     let hand_name = format!("Hand contacts kept within 8 cm (share of the input's {hf:.0} contact frames; ≥ 95 %)");
     verdict(&hand_name, 1.0, if hf > 0.0 { hk / hf } else { 1.0 }, hf == 0.0 || hk / hf >= 0.95);
-    let rt = clean_reports.iter().map(|r| r.realtime_factor).fold(f32::INFINITY, f32::min);
-    verdict("Per clip ≥ 100× real time (slowest clip, while clips run in parallel)", 0.0, rt, rt >= 100.0);
-    // Speed: per-tick cost of 1..4 agents (default vs the previous 8 × 1 setting, same
-    // run) and one clip mapped on one thread with nothing else running.
+    // Per clip: every clean pair mapped alone, one after another on one thread (median of
+    // three runs), with the default solver and with the previous 8 × 1 setting in the same run.
+    let base_cfg = TrackerConfig { solver_iterations: 8, solver_pgs_iterations: 1, ..cfg.clone() };
+    let base_model = BodyModel::standard(&base_cfg)?;
+    let solo_rt = |model: &BodyModel, cfg: &TrackerConfig, c: &Clip| -> Result<f32> {
+        let mut v = (0..3).map(|_| Ok(physiinter::tracker::map_clip(model, cfg, c)?.1.realtime_factor)).collect::<Result<Vec<f32>>>()?;
+        v.sort_by(f32::total_cmp);
+        Ok(v[1])
+    };
+    let mut solo = Vec::new();
+    for c in &clean {
+        solo.push((solo_rt(&model, &cfg, c)?, solo_rt(&base_model, &base_cfg, c)?));
+    }
+    let rt = solo.iter().map(|s| s.0).fold(f32::INFINITY, f32::min);
+    verdict("Per clip ≥ 100× real time (slowest clip, each clip mapped alone on one thread)", 0.0, rt, rt >= 100.0);
+    // Speed: per-tick cost of 1..4 agents (default vs the previous 8 × 1 setting, same run);
+    // the per-clip table follows.
     let _ = writeln!(md, "\n## Speed (this machine, one thread)\n\nPer 60 Hz tick on the synthetic interaction of `physiinter bench tracker` (1200 ticks after warm-up), default settings (3 solver iterations × 4 Gauss–Seidel passes) vs the previous default of 8 iterations × 1 pass, measured in the same run:\n\n| agents | median ms (default) | p99 ms (default) | median ms (8 × 1) | ratio |\n|---|---|---|---|---|");
     for n in 1..=4 {
         let d = crate::bench::tick_stats(&cfg, n, 1200)?;
-        let base_cfg = TrackerConfig { solver_iterations: 8, solver_pgs_iterations: 1, ..cfg.clone() };
         let b = crate::bench::tick_stats(&base_cfg, n, 1200)?;
         let (dm, bm) = (d.quantile(0.5), b.quantile(0.5));
         let _ = writeln!(md, "| {n} | {dm:.3} | {:.3} | {bm:.3} | {:.2}× |", d.quantile(0.99), dm / bm);
     }
-    let solo = physiinter::tracker::map_clip(&model, &cfg, &clean[1])?.1;
-    let _ = writeln!(md, "\nPer clip, one clip alone on one thread: 20/21_08 ({:.1} s) maps at {:.0}× real time (simulation loop; the table above ran clips in parallel on all cores).", clean[1].duration(), solo.realtime_factor);
+    let _ = writeln!(md, "\nPer clip: each clean pair mapped alone on one thread, one after another, median of 3 runs (clip seconds per wall second of `map_clip`: simulation, output IK, smoothing and foot locking), default vs 8 × 1 in the same run. The realtime column of the tables above is lower because there the clips ran in parallel on all cores.\n\n| clip | seconds | × real time (default) | × real time (8 × 1) | time ratio |\n|---|---|---|---|---|");
+    for (((a, _, t, _), c), (d, b)) in PAIRS.iter().zip(&clean).zip(&solo) {
+        let _ = writeln!(md, "| {a}_{t} | {:.1} | {d:.0}× | {b:.0}× | {:.2}× |", c.duration(), b / d);
+    }
     // Filmstrip of the stumble pair before and after.
     let dir = doc.parent().unwrap_or(Path::new("."));
     let img_dir = dir.join("physical-mapping");
