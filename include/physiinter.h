@@ -48,8 +48,32 @@
  *
  * OPTIONS STRUCTS
  *   Plain data, fixed-width fields, no bool (uint8_t 0/1), first field uint32_t struct_size.
- *   Always initialise with the matching *_default() function, then change fields: older and
- *   newer libraries read the fields they know. Reserved fields must be zero.
+ *   The caller owns the struct (on its stack or heap) and the library only reads or writes
+ *   it during the call. Always initialise it with the matching *_default() macro, then change
+ *   fields:
+ *       physiinter_request req;
+ *       physiinter_request_default(&req);   -> physiinter_request_default_sized(&req, sizeof req)
+ *   The macro (defined at the end of this header) passes the size of the struct as YOUR
+ *   header defines it, and the library writes at most that many bytes: the defaults of the
+ *   fields your header knows, with struct_size set to the bytes written. So a program built
+ *   against this header keeps working with a later library whose struct has grown (it never
+ *   writes past your struct), and with an earlier, smaller one (struct_size then says how
+ *   many bytes that library knows). Every function that takes the struct reads
+ *   min(struct_size, its own size) bytes and uses its defaults for the fields it does not
+ *   receive; fields it does not know are ignored. Keep struct_size as *_default() set it.
+ *   Reserved fields must be zero.
+ *   Size rules of physiinter_<x>_default_sized(out, size): out NULL gives
+ *   PHYSIINTER_NULL_ARGUMENT; a size below 4, or one that ends inside a field (smaller than
+ *   the library's struct and not a multiple of its alignment) gives
+ *   PHYSIINTER_INVALID_STRUCT_SIZE; a misaligned out PHYSIINTER_INVALID_ARGUMENT; nothing is
+ *   written on error. A size above the library's struct gets the library's struct (struct_size
+ *   = the library's size) and the bytes beyond are left untouched.
+ *   The functions without _sized (physiinter_request_default etc.) are still exported for
+ *   programs built against earlier headers: they write the library's FULL current struct, so
+ *   prefer the macros. The macro is function-like: `(physiinter_request_default)(&req)` or a
+ *   function pointer `&physiinter_request_default` still reaches the old symbol. The macro
+ *   evaluates its argument once; a bare NULL does not compile through it (sizeof *NULL):
+ *   call the _sized function directly for that.
  *
  * TRUSTED AND UNTRUSTED INPUT
  *   Untrusted (validated, errors reported, never a crash or hang): BVH files and any motion
@@ -206,8 +230,10 @@ typedef struct physiinter_report physiinter_report;
 // `physiinter_tracker_free`.
 typedef struct physiinter_tracker physiinter_tracker;
 
-// Options for `physiinter_clip_load_bvh`. Initialise with `physiinter_bvh_options_default`,
-// then change fields; `struct_size` must stay `sizeof(physiinter_bvh_options)`.
+// Options for `physiinter_clip_load_bvh`. Initialise with `physiinter_bvh_options_default`
+// (the header's macro, which writes at most `sizeof` of your struct), then change fields;
+// keep `struct_size` as it was set (`sizeof(physiinter_bvh_options)` of your header, or the
+// smaller size of an older library).
 typedef struct physiinter_bvh_options {
     // `sizeof(physiinter_bvh_options)`; lets the struct grow in later versions.
     uint32_t struct_size;
@@ -504,7 +530,26 @@ physiinter_status physiinter_last_error_message(char *buf, size_t len, size_t *o
 
 // Write the default BVH import options into `*out` (`struct_size` set, `fps_override` 0,
 // `target_fps` 30, `calibrate_floor` 1). Thread-safe.
+//
+// Writes the library's full current struct (`sizeof` as this library defines it): a program built
+// against an older, smaller header would have memory past its struct overwritten. Kept for
+// programs already built; new code calls `physiinter_bvh_options_default_sized` — the header's
+// macro `physiinter_bvh_options_default(out)` does that with `sizeof *(out)`, so prefer the macro.
 physiinter_status physiinter_bvh_options_default(struct physiinter_bvh_options *out);
+
+// Write the default BVH import options (see `physiinter_bvh_options_default`) into the caller's
+// `*out`, which holds `size` bytes — pass `sizeof *out` as the caller's header defines
+// `physiinter_bvh_options` (the macro `physiinter_bvh_options_default(out)` does). At most `size`
+// bytes are written: the first `min(size, sizeof)` bytes of the defaults, with `struct_size` set
+// to that count, so a program built against an older, smaller struct gets the fields it knows and
+// nothing past them, and the struct is then accepted as it is by the functions that read it (the
+// fields it lacks get the defaults); a larger `size` gets this library's whole struct
+// (`struct_size` = this library's size, the bytes beyond untouched). `out` NULL gives
+// `PHYSIINTER_NULL_ARGUMENT`, a misaligned `out` `PHYSIINTER_INVALID_ARGUMENT`, a `size` below 4
+// or ending inside a field (for a size below this library's, not a multiple of the struct's
+// alignment) `PHYSIINTER_INVALID_STRUCT_SIZE`; nothing is written then. Thread-safe.
+physiinter_status physiinter_bvh_options_default_sized(struct physiinter_bvh_options *out,
+                                                       size_t size);
 
 // Load a clip from `n_paths` BVH files, one per person, sharing one world frame (a two-person
 // clip is two files), and retarget it to the standard skeleton. `options` may be NULL for the
@@ -562,7 +607,27 @@ void physiinter_clip_free(const struct physiinter_clip *clip);
 
 // Write the default generator configuration into `*out` (`struct_size` set, `threads` 0,
 // `model_dir` and `ort_library` NULL). Thread-safe.
+//
+// Writes the library's full current struct (`sizeof` as this library defines it): a program built
+// against an older, smaller header would have memory past its struct overwritten. Kept for
+// programs already built; new code calls `physiinter_generator_config_default_sized` — the
+// header's macro `physiinter_generator_config_default(out)` does that with `sizeof *(out)`, so
+// prefer the macro.
 physiinter_status physiinter_generator_config_default(struct physiinter_generator_config *out);
+
+// Write the default generator configuration (see `physiinter_generator_config_default`) into the
+// caller's `*out`, which holds `size` bytes — pass `sizeof *out` as the caller's header defines
+// `physiinter_generator_config` (the macro `physiinter_generator_config_default(out)` does). At
+// most `size` bytes are written: the first `min(size, sizeof)` bytes of the defaults, with
+// `struct_size` set to that count, so a program built against an older, smaller struct gets the
+// fields it knows and nothing past them, and the struct is then accepted as it is by the functions
+// that read it (the fields it lacks get the defaults); a larger `size` gets this library's whole
+// struct (`struct_size` = this library's size, the bytes beyond untouched). `out` NULL gives
+// `PHYSIINTER_NULL_ARGUMENT`, a misaligned `out` `PHYSIINTER_INVALID_ARGUMENT`, a `size` below 4
+// or ending inside a field (for a size below this library's, not a multiple of the struct's
+// alignment) `PHYSIINTER_INVALID_STRUCT_SIZE`; nothing is written then. Thread-safe.
+physiinter_status physiinter_generator_config_default_sized(struct physiinter_generator_config *out,
+                                                            size_t size);
 
 // Load the ONNX Runtime library (once per process) and the model bundle. `config` may be NULL
 // for the defaults. On success `*out_generator` receives a new generator (free it with
@@ -575,7 +640,26 @@ physiinter_status physiinter_generator_new(const struct physiinter_generator_con
 // Write the default request into `*out` (`struct_size` set, `text` NULL, 5 s, the model's
 // persons, steps and guidance, seed 0, physics on, `from_rotations` 0).
 // Thread-safe.
+//
+// Writes the library's full current struct (`sizeof` as this library defines it): a program built
+// against an older, smaller header would have memory past its struct overwritten. Kept for
+// programs already built; new code calls `physiinter_request_default_sized` — the header's macro
+// `physiinter_request_default(out)` does that with `sizeof *(out)`, so prefer the macro.
 physiinter_status physiinter_request_default(struct physiinter_request *out);
+
+// Write the default request (see `physiinter_request_default`) into the caller's `*out`, which
+// holds `size` bytes — pass `sizeof *out` as the caller's header defines `physiinter_request` (the
+// macro `physiinter_request_default(out)` does). At most `size` bytes are written: the first
+// `min(size, sizeof)` bytes of the defaults, with `struct_size` set to that count, so a program
+// built against an older, smaller struct gets the fields it knows and nothing past them, and the
+// struct is then accepted as it is by the functions that read it (the fields it lacks get the
+// defaults); a larger `size` gets this library's whole struct (`struct_size` = this library's
+// size, the bytes beyond untouched). `out` NULL gives `PHYSIINTER_NULL_ARGUMENT`, a misaligned
+// `out` `PHYSIINTER_INVALID_ARGUMENT`, a `size` below 4 or ending inside a field (for a size below
+// this library's, not a multiple of the struct's alignment) `PHYSIINTER_INVALID_STRUCT_SIZE`;
+// nothing is written then. Thread-safe.
+physiinter_status physiinter_request_default_sized(struct physiinter_request *out,
+                                                   size_t size);
 
 // Generate one clip, blocking the calling thread. `progress` (may be NULL) is called on this
 // thread with `user_data`; returning 0 cancels (`PHYSIINTER_CANCELLED`). On success
@@ -668,7 +752,27 @@ physiinter_status physiinter_clip_tracking_error(const struct physiinter_clip *a
 
 // Write the library's default tracker configuration into `*out` (`struct_size` set; the
 // values are `TrackerConfig::default()` of this library build). Thread-safe.
+//
+// Writes the library's full current struct (`sizeof` as this library defines it): a program built
+// against an older, smaller header would have memory past its struct overwritten. Kept for
+// programs already built; new code calls `physiinter_tracker_config_default_sized` — the header's
+// macro `physiinter_tracker_config_default(out)` does that with `sizeof *(out)`, so prefer the
+// macro.
 physiinter_status physiinter_tracker_config_default(struct physiinter_tracker_config *out);
+
+// Write the default tracker configuration (see `physiinter_tracker_config_default`) into the
+// caller's `*out`, which holds `size` bytes — pass `sizeof *out` as the caller's header defines
+// `physiinter_tracker_config` (the macro `physiinter_tracker_config_default(out)` does). At most
+// `size` bytes are written: the first `min(size, sizeof)` bytes of the defaults, with
+// `struct_size` set to that count, so a program built against an older, smaller struct gets the
+// fields it knows and nothing past them, and the struct is then accepted as it is by the functions
+// that read it (the fields it lacks get the defaults); a larger `size` gets this library's whole
+// struct (`struct_size` = this library's size, the bytes beyond untouched). `out` NULL gives
+// `PHYSIINTER_NULL_ARGUMENT`, a misaligned `out` `PHYSIINTER_INVALID_ARGUMENT`, a `size` below 4
+// or ending inside a field (for a size below this library's, not a multiple of the struct's
+// alignment) `PHYSIINTER_INVALID_STRUCT_SIZE`; nothing is written then. Thread-safe.
+physiinter_status physiinter_tracker_config_default_sized(struct physiinter_tracker_config *out,
+                                                          size_t size);
 
 // `sizeof(physiinter_tracker_config)` as this library defines it (for bindings that cannot
 // include the header). Thread-safe.
@@ -819,3 +923,19 @@ uint32_t physiinter_abi_version(void);
 #endif  // __cplusplus
 
 #endif  /* PHYSIINTER_H */
+
+#ifndef PHYSIINTER_DEFAULT_MACROS
+#define PHYSIINTER_DEFAULT_MACROS
+/* Initialise an options struct with the library's defaults, writing at most sizeof *(out)
+ * bytes (the struct as this header defines it); see OPTIONS STRUCTS at the top. `out` is
+ * evaluated once. (physiinter_bvh_options_default)(out), with the name in parentheses, calls
+ * the exported function of that name, which writes the library's full current struct. */
+#define physiinter_bvh_options_default(out) \
+    physiinter_bvh_options_default_sized((out), sizeof *(out))
+#define physiinter_generator_config_default(out) \
+    physiinter_generator_config_default_sized((out), sizeof *(out))
+#define physiinter_request_default(out) \
+    physiinter_request_default_sized((out), sizeof *(out))
+#define physiinter_tracker_config_default(out) \
+    physiinter_tracker_config_default_sized((out), sizeof *(out))
+#endif /* PHYSIINTER_DEFAULT_MACROS */

@@ -411,10 +411,7 @@ pub unsafe fn options_in<T: Copy + Default>(ptr: *const T, name: &str) -> FfiRes
             format!("`{name}->struct_size` is {size}; set it to sizeof the struct (use the *_default function)"),
         ));
     }
-    // A smaller (older) struct always ends on a multiple of its alignment; a size that does not
-    // would cut a field in two — for a pointer field, half the caller's pointer and half the
-    // default's, i.e. a wild pointer.
-    if size < std::mem::size_of::<T>() && size % std::mem::align_of::<T>() != 0 {
+    if ends_inside_field::<T>(size) {
         return Err(FfiError::new(
             PHYSIINTER_INVALID_STRUCT_SIZE,
             format!("`{name}->struct_size` is {size}, which ends inside a field; set it to sizeof the struct"),
@@ -428,6 +425,73 @@ pub unsafe fn options_in<T: Copy + Default>(ptr: *const T, name: &str) -> FfiRes
         std::ptr::copy_nonoverlapping(ptr as *const u8, &mut value as *mut T as *mut u8, n);
     }
     Ok(value)
+}
+
+/// Whether `size` bytes, fewer than `size_of::<T>()`, would end inside a field of `T`.
+///
+/// A smaller (older) version of a struct always ends on a multiple of its alignment (C pads it
+/// so); a size that does not would cut a field in two — for a pointer field, half the caller's
+/// pointer and half the default's, i.e. a wild pointer. (The check is only as fine as the
+/// alignment: fields are never added that raise a struct's alignment, so an older version has
+/// the alignment of the current one.)
+fn ends_inside_field<T>(size: usize) -> bool {
+    size < std::mem::size_of::<T>() && size % std::mem::align_of::<T>() != 0
+}
+
+/// Write the library's defaults (`T::default()`) into a caller's size-versioned struct that
+/// holds `size` bytes — the writer counterpart of [`options_in`], behind every
+/// `physiinter_<x>_default_sized(out, size)`:
+///
+/// - `out == NULL` → `PHYSIINTER_NULL_ARGUMENT`; `out` misaligned for `T` →
+///   `PHYSIINTER_INVALID_ARGUMENT`;
+/// - `size < 4`, or a size smaller than `T` that ends inside a field (not a multiple of `T`'s
+///   alignment, the rule [`options_in`] applies when it reads the struct) →
+///   `PHYSIINTER_INVALID_STRUCT_SIZE`;
+/// - otherwise the first `n = min(size, size_of::<T>())` bytes of the defaults are written,
+///   with the size field set to `n` by `set_size`: an older caller's smaller struct gets the
+///   fields it knows and no byte past them; a newer caller's larger one gets this library's
+///   struct, `struct_size == size_of::<T>()`, and its extra bytes are left untouched.
+///
+/// On error nothing is written. `type_name` (the C struct name) goes into the messages.
+///
+/// # Safety
+/// If non-NULL, `out` must be valid for writes of `size` bytes; `T` must be `#[repr(C)]` plain
+/// data without implicit padding whose first field is the `u32` size.
+pub unsafe fn defaults_out<T: Copy + Default>(
+    out: *mut T,
+    size: usize,
+    type_name: &str,
+    set_size: impl FnOnce(&mut T, u32),
+) -> FfiResult<()> {
+    if out.is_null() {
+        return Err(FfiError::null("out"));
+    }
+    if !out.is_aligned() {
+        return Err(FfiError::invalid(format!(
+            "argument `out` is misaligned for {type_name} (alignment {})",
+            std::mem::align_of::<T>()
+        )));
+    }
+    if size < 4 {
+        return Err(FfiError::new(
+            PHYSIINTER_INVALID_STRUCT_SIZE,
+            format!("`size` is {size}, less than the 4-byte `struct_size` field; pass sizeof({type_name}); nothing was written"),
+        ));
+    }
+    if ends_inside_field::<T>(size) {
+        return Err(FfiError::new(
+            PHYSIINTER_INVALID_STRUCT_SIZE,
+            format!(
+                "`size` is {size}, which is no version's size of {type_name}: smaller than this library's {} bytes and not a multiple of the struct's alignment {}, it ends inside a field or padding; pass sizeof({type_name}); nothing was written",
+                std::mem::size_of::<T>(),
+                std::mem::align_of::<T>()
+            ),
+        ));
+    }
+    // SAFETY: non-NULL and aligned (checked); valid for `size` bytes (caller contract), of
+    // which `sized_out_write` writes min(size, size_of::<T>()).
+    unsafe { sized_out_write(out, T::default(), size, set_size) };
+    Ok(())
 }
 
 /// Check a caller's size-versioned output struct before any work: `out` non-NULL and aligned,
@@ -467,5 +531,115 @@ pub unsafe fn sized_out_write<T: Copy>(out: *mut T, mut value: T, size: usize, s
     // size_of::<T>() >= n bytes.
     unsafe {
         std::ptr::copy_nonoverlapping(&value as *const T as *const u8, out as *mut u8, n);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A size-versioned struct shaped like the C ones: 8-byte alignment (a pointer-sized
+    /// field), no implicit padding.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    struct Probe {
+        struct_size: u32,
+        a: u32,
+        p: u64,
+        b: f32,
+        c: u8,
+        reserved: [u8; 3],
+    }
+
+    impl Default for Probe {
+        fn default() -> Self {
+            Probe { struct_size: 24, a: 7, p: 0x0102_0304_0506_0708, b: 2.5, c: 1, reserved: [0; 3] }
+        }
+    }
+
+    const GUARD: u8 = 0xAB;
+
+    /// An 8-aligned buffer of 64 guard bytes, `defaults_out` into it with `size`, the result.
+    fn run(size: usize) -> (FfiResult<()>, [u8; 64]) {
+        #[repr(C, align(8))]
+        struct Buf([u8; 64]);
+        let mut buf = Buf([GUARD; 64]);
+        let r = unsafe { defaults_out(buf.0.as_mut_ptr() as *mut Probe, size, "probe", |v, n| v.struct_size = n) };
+        (r, buf.0)
+    }
+
+    fn default_bytes() -> [u8; 24] {
+        let d = Probe::default();
+        let mut b = [0u8; 24];
+        unsafe { std::ptr::copy_nonoverlapping(&d as *const Probe as *const u8, b.as_mut_ptr(), 24) };
+        b
+    }
+
+    #[test]
+    fn an_older_smaller_struct_gets_exactly_its_bytes_and_its_size() {
+        let d = default_bytes();
+        for n in [8usize, 16, 24] {
+            let (r, buf) = run(n);
+            r.unwrap();
+            assert_eq!(u32::from_ne_bytes(buf[..4].try_into().unwrap()) as usize, n);
+            assert_eq!(buf[4..n], d[4..n], "size {n}: the default fields");
+            assert!(buf[n..].iter().all(|&b| b == GUARD), "size {n}: a byte past the struct was written");
+        }
+    }
+
+    #[test]
+    fn a_newer_larger_struct_gets_the_library_struct_and_the_library_size() {
+        let (r, buf) = run(40);
+        r.unwrap();
+        assert_eq!(u32::from_ne_bytes(buf[..4].try_into().unwrap()), 24);
+        assert_eq!(buf[4..24], default_bytes()[4..]);
+        assert!(buf[24..].iter().all(|&b| b == GUARD));
+    }
+
+    #[test]
+    fn bad_sizes_are_refused_and_write_nothing() {
+        // 0..3: shorter than the size field; 12, 20: inside `p` / not a multiple of 8; 4 too.
+        for n in [0usize, 1, 3, 4, 12, 20, 23] {
+            let (r, buf) = run(n);
+            let e = r.unwrap_err();
+            assert_eq!(e.status, PHYSIINTER_INVALID_STRUCT_SIZE, "size {n}");
+            assert!(e.message.contains(&format!("`size` is {n}")) && e.message.contains("probe"), "{}", e.message);
+            assert!(buf.iter().all(|&b| b == GUARD), "size {n}: written although refused");
+        }
+    }
+
+    #[test]
+    fn null_and_misaligned_out_are_refused() {
+        let e = unsafe { defaults_out::<Probe>(std::ptr::null_mut(), 24, "probe", |v, n| v.struct_size = n) }
+            .unwrap_err();
+        assert_eq!(e.status, PHYSIINTER_NULL_ARGUMENT);
+        #[repr(C, align(8))]
+        struct Buf([u8; 64]);
+        let mut buf = Buf([GUARD; 64]);
+        let p = unsafe { buf.0.as_mut_ptr().add(4) } as *mut Probe;
+        let e = unsafe { defaults_out(p, 24, "probe", |v, n| v.struct_size = n) }.unwrap_err();
+        assert_eq!(e.status, PHYSIINTER_INVALID_ARGUMENT);
+        assert!(e.message.contains("misaligned"), "{}", e.message);
+        assert!(buf.0.iter().all(|&b| b == GUARD));
+    }
+
+    #[test]
+    fn what_it_writes_is_read_back_by_options_in_with_defaults_for_the_rest() {
+        // An older caller's 16-byte struct: the reader must take its fields and the defaults
+        // for the others, not the bytes (here: guard garbage) that follow it in memory.
+        #[repr(C, align(8))]
+        struct Buf([u8; 64]);
+        let mut buf = Buf([GUARD; 64]);
+        let p = buf.0.as_mut_ptr() as *mut Probe;
+        unsafe { defaults_out(p, 16, "probe", |v, n| v.struct_size = n) }.unwrap();
+        buf.0[4..8].copy_from_slice(&9u32.to_ne_bytes()); // the caller changes a field it knows
+        let read = unsafe { options_in(p as *const Probe, "probe") }.unwrap();
+        assert_eq!(read, Probe { struct_size: 16, a: 9, ..Probe::default() });
+        // ... and a size options_in refuses is one defaults_out refuses too (same rule).
+        for n in [0usize, 3, 12, 20] {
+            buf.0[..4].copy_from_slice(&(n as u32).to_ne_bytes());
+            assert!(unsafe { options_in(p as *const Probe, "probe") }.is_err());
+            assert!(run(n).0.is_err());
+        }
     }
 }

@@ -4,7 +4,9 @@
 
 use std::ffi::c_char;
 
-use super::boundary::{copy_out_with, guard, guard_value, options_in, path_in, paths_in, FfiError, Out};
+use super::boundary::{
+    copy_out_with, defaults_out, guard, guard_value, options_in, path_in, paths_in, FfiError, Out,
+};
 use super::handle::{handle_tag, ArcCastPtr, Castable, OwnershipArc};
 use super::status::physiinter_status;
 use crate::io::{load_bvh_clip, save_bvh_clip, ImportOptions};
@@ -27,8 +29,10 @@ impl Castable for physiinter_clip {
     const TAG: u64 = handle_tag(b"clip");
 }
 
-/// Options for `physiinter_clip_load_bvh`. Initialise with `physiinter_bvh_options_default`,
-/// then change fields; `struct_size` must stay `sizeof(physiinter_bvh_options)`.
+/// Options for `physiinter_clip_load_bvh`. Initialise with `physiinter_bvh_options_default`
+/// (the header's macro, which writes at most `sizeof` of your struct), then change fields;
+/// keep `struct_size` as it was set (`sizeof(physiinter_bvh_options)` of your header, or the
+/// smaller size of an older library).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct physiinter_bvh_options {
@@ -89,6 +93,11 @@ impl physiinter_bvh_options {
 
 /// Write the default BVH import options into `*out` (`struct_size` set, `fps_override` 0,
 /// `target_fps` 30, `calibrate_floor` 1). Thread-safe.
+///
+/// Writes the library's full current struct (`sizeof` as this library defines it): a program built
+/// against an older, smaller header would have memory past its struct overwritten. Kept for
+/// programs already built; new code calls `physiinter_bvh_options_default_sized` — the header's
+/// macro `physiinter_bvh_options_default(out)` does that with `sizeof *(out)`, so prefer the macro.
 #[no_mangle]
 pub unsafe extern "C" fn physiinter_bvh_options_default(
     out: *mut physiinter_bvh_options,
@@ -97,6 +106,27 @@ pub unsafe extern "C" fn physiinter_bvh_options_default(
         let out = unsafe { Out::new(out, "out") }?;
         out.write(physiinter_bvh_options::default());
         Ok(())
+    })
+}
+
+/// Write the default BVH import options (see `physiinter_bvh_options_default`) into the caller's
+/// `*out`, which holds `size` bytes — pass `sizeof *out` as the caller's header defines
+/// `physiinter_bvh_options` (the macro `physiinter_bvh_options_default(out)` does). At most `size`
+/// bytes are written: the first `min(size, sizeof)` bytes of the defaults, with `struct_size` set
+/// to that count, so a program built against an older, smaller struct gets the fields it knows and
+/// nothing past them, and the struct is then accepted as it is by the functions that read it (the
+/// fields it lacks get the defaults); a larger `size` gets this library's whole struct
+/// (`struct_size` = this library's size, the bytes beyond untouched). `out` NULL gives
+/// `PHYSIINTER_NULL_ARGUMENT`, a misaligned `out` `PHYSIINTER_INVALID_ARGUMENT`, a `size` below 4
+/// or ending inside a field (for a size below this library's, not a multiple of the struct's
+/// alignment) `PHYSIINTER_INVALID_STRUCT_SIZE`; nothing is written then. Thread-safe.
+#[no_mangle]
+pub unsafe extern "C" fn physiinter_bvh_options_default_sized(
+    out: *mut physiinter_bvh_options,
+    size: usize,
+) -> physiinter_status {
+    guard("physiinter_bvh_options_default_sized", || unsafe {
+        defaults_out(out, size, "physiinter_bvh_options", |v, n| v.struct_size = n)
     })
 }
 

@@ -270,6 +270,12 @@ fn report_json(r: &Report) -> String {
 
 /// Write the default generator configuration into `*out` (`struct_size` set, `threads` 0,
 /// `model_dir` and `ort_library` NULL). Thread-safe.
+///
+/// Writes the library's full current struct (`sizeof` as this library defines it): a program built
+/// against an older, smaller header would have memory past its struct overwritten. Kept for
+/// programs already built; new code calls `physiinter_generator_config_default_sized` — the
+/// header's macro `physiinter_generator_config_default(out)` does that with `sizeof *(out)`, so
+/// prefer the macro.
 #[no_mangle]
 pub unsafe extern "C" fn physiinter_generator_config_default(
     out: *mut physiinter_generator_config,
@@ -278,6 +284,27 @@ pub unsafe extern "C" fn physiinter_generator_config_default(
         let out = unsafe { Out::new(out, "out") }?;
         out.write(physiinter_generator_config::default());
         Ok(())
+    })
+}
+
+/// Write the default generator configuration (see `physiinter_generator_config_default`) into the
+/// caller's `*out`, which holds `size` bytes — pass `sizeof *out` as the caller's header defines
+/// `physiinter_generator_config` (the macro `physiinter_generator_config_default(out)` does). At
+/// most `size` bytes are written: the first `min(size, sizeof)` bytes of the defaults, with
+/// `struct_size` set to that count, so a program built against an older, smaller struct gets the
+/// fields it knows and nothing past them, and the struct is then accepted as it is by the functions
+/// that read it (the fields it lacks get the defaults); a larger `size` gets this library's whole
+/// struct (`struct_size` = this library's size, the bytes beyond untouched). `out` NULL gives
+/// `PHYSIINTER_NULL_ARGUMENT`, a misaligned `out` `PHYSIINTER_INVALID_ARGUMENT`, a `size` below 4
+/// or ending inside a field (for a size below this library's, not a multiple of the struct's
+/// alignment) `PHYSIINTER_INVALID_STRUCT_SIZE`; nothing is written then. Thread-safe.
+#[no_mangle]
+pub unsafe extern "C" fn physiinter_generator_config_default_sized(
+    out: *mut physiinter_generator_config,
+    size: usize,
+) -> physiinter_status {
+    guard("physiinter_generator_config_default_sized", || unsafe {
+        super::boundary::defaults_out(out, size, "physiinter_generator_config", |v, n| v.struct_size = n)
     })
 }
 
@@ -317,12 +344,38 @@ pub unsafe extern "C" fn physiinter_generator_new(
 /// Write the default request into `*out` (`struct_size` set, `text` NULL, 5 s, the model's
 /// persons, steps and guidance, seed 0, physics on, `from_rotations` 0).
 /// Thread-safe.
+///
+/// Writes the library's full current struct (`sizeof` as this library defines it): a program built
+/// against an older, smaller header would have memory past its struct overwritten. Kept for
+/// programs already built; new code calls `physiinter_request_default_sized` — the header's macro
+/// `physiinter_request_default(out)` does that with `sizeof *(out)`, so prefer the macro.
 #[no_mangle]
 pub unsafe extern "C" fn physiinter_request_default(out: *mut physiinter_request) -> physiinter_status {
     guard("physiinter_request_default", || {
         let out = unsafe { Out::new(out, "out") }?;
         out.write(physiinter_request::default());
         Ok(())
+    })
+}
+
+/// Write the default request (see `physiinter_request_default`) into the caller's `*out`, which
+/// holds `size` bytes — pass `sizeof *out` as the caller's header defines `physiinter_request` (the
+/// macro `physiinter_request_default(out)` does). At most `size` bytes are written: the first
+/// `min(size, sizeof)` bytes of the defaults, with `struct_size` set to that count, so a program
+/// built against an older, smaller struct gets the fields it knows and nothing past them, and the
+/// struct is then accepted as it is by the functions that read it (the fields it lacks get the
+/// defaults); a larger `size` gets this library's whole struct (`struct_size` = this library's
+/// size, the bytes beyond untouched). `out` NULL gives `PHYSIINTER_NULL_ARGUMENT`, a misaligned
+/// `out` `PHYSIINTER_INVALID_ARGUMENT`, a `size` below 4 or ending inside a field (for a size below
+/// this library's, not a multiple of the struct's alignment) `PHYSIINTER_INVALID_STRUCT_SIZE`;
+/// nothing is written then. Thread-safe.
+#[no_mangle]
+pub unsafe extern "C" fn physiinter_request_default_sized(
+    out: *mut physiinter_request,
+    size: usize,
+) -> physiinter_status {
+    guard("physiinter_request_default_sized", || unsafe {
+        super::boundary::defaults_out(out, size, "physiinter_request", |v, n| v.struct_size = n)
     })
 }
 

@@ -357,6 +357,12 @@ impl From<&AgentStatus> for physiinter_agent_status {
 
 /// Write the library's default tracker configuration into `*out` (`struct_size` set; the
 /// values are `TrackerConfig::default()` of this library build). Thread-safe.
+///
+/// Writes the library's full current struct (`sizeof` as this library defines it): a program built
+/// against an older, smaller header would have memory past its struct overwritten. Kept for
+/// programs already built; new code calls `physiinter_tracker_config_default_sized` — the header's
+/// macro `physiinter_tracker_config_default(out)` does that with `sizeof *(out)`, so prefer the
+/// macro.
 #[no_mangle]
 pub unsafe extern "C" fn physiinter_tracker_config_default(
     out: *mut physiinter_tracker_config,
@@ -365,6 +371,27 @@ pub unsafe extern "C" fn physiinter_tracker_config_default(
         let out = unsafe { Out::new(out, "out") }?;
         out.write(physiinter_tracker_config::default());
         Ok(())
+    })
+}
+
+/// Write the default tracker configuration (see `physiinter_tracker_config_default`) into the
+/// caller's `*out`, which holds `size` bytes — pass `sizeof *out` as the caller's header defines
+/// `physiinter_tracker_config` (the macro `physiinter_tracker_config_default(out)` does). At most
+/// `size` bytes are written: the first `min(size, sizeof)` bytes of the defaults, with
+/// `struct_size` set to that count, so a program built against an older, smaller struct gets the
+/// fields it knows and nothing past them, and the struct is then accepted as it is by the functions
+/// that read it (the fields it lacks get the defaults); a larger `size` gets this library's whole
+/// struct (`struct_size` = this library's size, the bytes beyond untouched). `out` NULL gives
+/// `PHYSIINTER_NULL_ARGUMENT`, a misaligned `out` `PHYSIINTER_INVALID_ARGUMENT`, a `size` below 4
+/// or ending inside a field (for a size below this library's, not a multiple of the struct's
+/// alignment) `PHYSIINTER_INVALID_STRUCT_SIZE`; nothing is written then. Thread-safe.
+#[no_mangle]
+pub unsafe extern "C" fn physiinter_tracker_config_default_sized(
+    out: *mut physiinter_tracker_config,
+    size: usize,
+) -> physiinter_status {
+    guard("physiinter_tracker_config_default_sized", || unsafe {
+        super::boundary::defaults_out(out, size, "physiinter_tracker_config", |v, n| v.struct_size = n)
     })
 }
 

@@ -27,11 +27,29 @@ if [[ ! -f "$lib_dir/libphysiinter.so" ]]; then
 fi
 echo "== C tests against $lib_dir/libphysiinter.so"
 
-# 1. The header alone, as C11 and as C++17.
+# 1. The header alone, as C11 and as C++17; then its *_default macros used (and the exported
+#    functions of the same names reached by name in parentheses), as C11 and C++17.
 printf '#include "physiinter.h"\nint main(void) { return physiinter_abi_version() == PHYSIINTER_ABI_VERSION ? 0 : 1; }\n' >"$out/header_only.c"
 "$CC" -std=c11 "${warn[@]}" -Iinclude -fsyntax-only "$out/header_only.c"
 "$CXX" -std=c++17 -Wall -Wextra -Werror -pedantic -Iinclude -fsyntax-only -x c++ "$out/header_only.c"
-echo "header: compiles alone as C11 and C++17 with strict warnings"
+cat >"$out/header_macros.c" <<'EOF_MACROS'
+#include "physiinter.h"
+int main(void) {
+    physiinter_bvh_options o;
+    physiinter_generator_config g;
+    physiinter_request r;
+    physiinter_tracker_config t;
+    physiinter_status (*old_fn)(physiinter_request *) = physiinter_request_default;
+    unsigned bad = 0;
+    bad |= physiinter_bvh_options_default(&o) | physiinter_generator_config_default(&g);
+    bad |= physiinter_request_default(&r) | physiinter_tracker_config_default(&t);
+    bad |= (physiinter_request_default)(&r) | old_fn(&r);
+    return bad == 0 && o.struct_size == sizeof o && t.struct_size == sizeof t ? 0 : 1;
+}
+EOF_MACROS
+"$CC" -std=c11 "${warn[@]}" -Iinclude -fsyntax-only "$out/header_macros.c"
+"$CXX" -std=c++17 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Iinclude -fsyntax-only -x c++ "$out/header_macros.c"
+echo "header: compiles alone, and with its *_default macros used, as C11 and C++17 with strict warnings"
 
 if [[ -n "${PHYSIINTER_C_TESTS:-}" ]]; then
     tests=()

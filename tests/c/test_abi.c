@@ -187,7 +187,10 @@ static void test_options(void) {
     CHECK(o.target_fps == 30.0f);
     CHECK(o.calibrate_floor == 1);
     CHECK(o.reserved[0] == 0 && o.reserved[1] == 0 && o.reserved[2] == 0);
-    CHECK_STATUS(physiinter_bvh_options_default(NULL), PHYSIINTER_NULL_ARGUMENT);
+    /* the exported function of that name (the header's macro of the same name would pass
+     * sizeof *(NULL), which does not compile); the _sized variants: tests/c/test_defaults.c */
+    CHECK_STATUS((physiinter_bvh_options_default)(NULL), PHYSIINTER_NULL_ARGUMENT);
+    CHECK_STATUS(physiinter_bvh_options_default_sized(NULL, sizeof o), PHYSIINTER_NULL_ARGUMENT);
 }
 
 /* ---------------------------------------------------------------- clip */

@@ -93,7 +93,8 @@ int main(int argc, char **argv) {
     CHECK_STATUS(physiinter_generator_config_default(&cfg), PHYSIINTER_OK);
     CHECK(cfg.struct_size == sizeof cfg);
     CHECK(cfg.threads == 0 && cfg.model_dir == NULL && cfg.ort_library == NULL);
-    CHECK_STATUS(physiinter_generator_config_default(NULL), PHYSIINTER_NULL_ARGUMENT);
+    CHECK_STATUS((physiinter_generator_config_default)(NULL), PHYSIINTER_NULL_ARGUMENT);
+    CHECK_STATUS(physiinter_generator_config_default_sized(NULL, sizeof cfg), PHYSIINTER_NULL_ARGUMENT);
 
     const physiinter_generator *gen = NULL;
     cfg.threads = 2;

@@ -153,7 +153,8 @@ static void test_config(void) {
     CHECK(c.solver_pgs_iterations >= 1 && c.solver_pgs_iterations <= 64);
     CHECK(c.output_from_positions <= 1);
     CHECK(c.reserved2[0] == 0 && c.reserved2[1] == 0 && c.reserved2[2] == 0);
-    CHECK_ERR(physiinter_tracker_config_default(NULL), PHYSIINTER_NULL_ARGUMENT, "out");
+    CHECK_ERR((physiinter_tracker_config_default)(NULL), PHYSIINTER_NULL_ARGUMENT, "out");
+    CHECK_ERR(physiinter_tracker_config_default_sized(NULL, sizeof c), PHYSIINTER_NULL_ARGUMENT, "out");
     /* The default struct is accepted as is (round trip through the Rust config). */
     CHECK_STATUS(physiinter_body_model_new(&c, &m), PHYSIINTER_OK);
     CHECK(m != NULL);

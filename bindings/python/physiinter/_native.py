@@ -174,6 +174,7 @@ class physiinter_tracker_config(Structure):
         ("solver_pgs_iterations", c_uint32),
         ("output_from_positions", c_uint8),
         ("reserved2", c_uint8 * 3),
+        ("root_max_up_airborne", c_float),
     ]
 
 
@@ -218,6 +219,7 @@ PROTOTYPES = {
     "physiinter_abi_version": (c_uint32, []),
     # clip
     "physiinter_bvh_options_default": (status_t, [_P(physiinter_bvh_options)]),
+    "physiinter_bvh_options_default_sized": (status_t, [_P(physiinter_bvh_options), c_size_t]),
     "physiinter_clip_load_bvh": (
         status_t,
         [_P(c_char_p), c_size_t, _P(physiinter_bvh_options), _P(_P(physiinter_clip))],
@@ -231,11 +233,16 @@ PROTOTYPES = {
     "physiinter_clip_free": (None, [_P(physiinter_clip)]),
     # generator
     "physiinter_generator_config_default": (status_t, [_P(physiinter_generator_config)]),
+    "physiinter_generator_config_default_sized": (
+        status_t,
+        [_P(physiinter_generator_config), c_size_t],
+    ),
     "physiinter_generator_new": (
         status_t,
         [_P(physiinter_generator_config), _P(_P(physiinter_generator))],
     ),
     "physiinter_request_default": (status_t, [_P(physiinter_request)]),
+    "physiinter_request_default_sized": (status_t, [_P(physiinter_request), c_size_t]),
     "physiinter_generate": (
         status_t,
         [
@@ -278,6 +285,10 @@ PROTOTYPES = {
     ),
     # tracker
     "physiinter_tracker_config_default": (status_t, [_P(physiinter_tracker_config)]),
+    "physiinter_tracker_config_default_sized": (
+        status_t,
+        [_P(physiinter_tracker_config), c_size_t],
+    ),
     "physiinter_tracker_config_size": (c_size_t, []),
     "physiinter_agent_status_size": (c_size_t, []),
     "physiinter_body_model_new": (
@@ -327,13 +338,20 @@ OUTPUT_STRUCTS = [physiinter_metrics, physiinter_agent_status]
 
 #: Options structs checked at load: (ctypes struct, name of its *_default function).
 #: The library's size is read from a `physiinter_<struct>_size()` export if it has one, else
-#: from the `struct_size` its `*_default()` writes (the library's own sizeof).
+#: from the `struct_size` its `*_default_sized()` (or, in a library without it, its
+#: `*_default()`) writes into an oversized buffer (the library's own sizeof).
+#: The structs are filled with `Native.default_struct`, which calls
+#: `physiinter_<x>_default_sized(&s, ctypes.sizeof(s))`.
 STRUCTS = [
     (physiinter_bvh_options, "physiinter_bvh_options_default"),
     (physiinter_generator_config, "physiinter_generator_config_default"),
     (physiinter_request, "physiinter_request_default"),
     (physiinter_tracker_config, "physiinter_tracker_config_default"),
 ]
+
+
+#: ctypes options struct -> the name of its *_default function.
+_DEFAULT_FN = dict(STRUCTS)
 
 
 def library_struct_size(lib: ctypes.CDLL, cls: type, default_fn: str) -> int:
@@ -346,14 +364,23 @@ def library_struct_size(lib: ctypes.CDLL, cls: type, default_fn: str) -> int:
         return int(size_fn())
     if default_fn is None:
         raise StructSizeError(f"the library exports no physiinter_{short}_size()")
-    # Write the defaults into an oversized buffer: the library stores sizeof(T) first.
+    # Write the defaults into an oversized buffer: the library stores sizeof(T) first (the
+    # _sized function is told the buffer's size and writes the library's struct, no more).
     buf = (c_uint8 * 4096)()
-    fn = getattr(lib, default_fn)
-    fn.restype = status_t
-    fn.argtypes = [c_void_p]
-    st = fn(ctypes.cast(buf, c_void_p))
+    if _has(lib, default_fn + "_sized"):
+        fn = getattr(lib, default_fn + "_sized")
+        fn.restype = status_t
+        fn.argtypes = [c_void_p, c_size_t]
+        st = fn(ctypes.cast(buf, c_void_p), len(buf))
+        used = default_fn + "_sized"
+    else:  # a library from before the _sized functions
+        fn = getattr(lib, default_fn)
+        fn.restype = status_t
+        fn.argtypes = [c_void_p]
+        st = fn(ctypes.cast(buf, c_void_p))
+        used = default_fn
     if st != 0:
-        raise StructSizeError(f"{default_fn} failed with status {st}")
+        raise StructSizeError(f"{used} failed with status {st}")
     return int(c_uint32.from_buffer(buf).value)
 
 
@@ -456,6 +483,24 @@ class Native:
     def has(self, name: str) -> bool:
         """Whether the loaded library exports `physiinter_<name>`."""
         return name in self.__dict__
+
+    def default_struct(self, s) -> int:
+        """Fill options struct `s` (an instance of a class of STRUCTS) with the library's
+        defaults and return the status: `physiinter_<x>_default_sized(&s, ctypes.sizeof(s))`,
+        which writes at most `sizeof(s)` bytes. A library from before the _sized functions gets
+        its `physiinter_<x>_default(&s)` (safe: the sizes were checked equal at load). Raises
+        StructSizeError if the library reports another size than the ctypes struct's."""
+        default_fn = _DEFAULT_FN[type(s)][len("physiinter_"):]
+        if self.has(default_fn + "_sized"):
+            st = getattr(self, default_fn + "_sized")(ctypes.byref(s), ctypes.sizeof(s))
+        else:
+            st = getattr(self, default_fn)(ctypes.byref(s))
+        if st == 0 and s.struct_size != ctypes.sizeof(s):
+            raise StructSizeError(
+                f"struct {type(s).__name__}: the native library wrote struct_size {s.struct_size}, "
+                f"these bindings have {ctypes.sizeof(s)} bytes -- the bindings do not match the library"
+            )
+        return st
 
     def __getattr__(self, name):
         # Only reached for names not bound in __init__.

@@ -131,7 +131,7 @@ class Clip(_Handle):
         enc = [_path_bytes(p, "paths[]") for p in paths]
         arr = (c_char_p * max(1, len(enc)))(*enc)
         opts = N.physiinter_bvh_options()
-        check(n.bvh_options_default(byref(opts)))
+        check(n.default_struct(opts), "bvh_options_default_sized")
         opts.fps_override = float(fps_override or 0.0)
         opts.target_fps = float(target_fps or 0.0)
         opts.calibrate_floor = 1 if calibrate_floor else 0
@@ -267,7 +267,7 @@ def _request(text, **kw):
         raise TypeError(f"unexpected arguments: {', '.join(unknown)}")
     n = N.native()
     req = N.physiinter_request()
-    check(n.request_default(byref(req)))
+    check(n.default_struct(req), "request_default_sized")
     tb = _text_bytes(text, "text")
     req.text = tb
     for name in ("seconds", "guidance"):
@@ -310,7 +310,7 @@ class Generator(_Handle):
         super().__init__()
         n = self._n
         cfg = N.physiinter_generator_config()
-        check(n.generator_config_default(byref(cfg)))
+        check(n.default_struct(cfg), "generator_config_default_sized")
         if not isinstance(threads, int) or isinstance(threads, bool) or threads < 0:
             raise TypeError("threads must be a non-negative int")
         cfg.threads = threads

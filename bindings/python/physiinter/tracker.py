@@ -30,7 +30,7 @@ def tracker_config_default() -> dict:
     """The library's default tracker configuration as a dict (field -> value; `joint_kp` /
     `joint_kd` are lists of 24). Change values and pass the dict as `config=`."""
     c = N.physiinter_tracker_config()
-    check(N.native().tracker_config_default(byref(c)), "tracker_config_default")
+    check(N.native().default_struct(c), "tracker_config_default_sized")
     out = {}
     for name, _ in c._fields_:
         if name in _LAYOUT_FIELDS:
@@ -50,7 +50,7 @@ def _config(config: ConfigLike):
     if not isinstance(config, Mapping):
         raise TypeError(f"config must be a dict of tracker settings, not {type(config).__name__}")
     c = N.physiinter_tracker_config()
-    check(N.native().tracker_config_default(byref(c)), "tracker_config_default")
+    check(N.native().default_struct(c), "tracker_config_default_sized")
     known = {name for name, _ in c._fields_} - set(_LAYOUT_FIELDS)
     for k, v in config.items():
         if k not in known:

@@ -130,3 +130,49 @@ def test_library_search_order(repo, tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == str((pkg / N.LIB_NAME).resolve())
     assert N.candidates("/x/y.so") == [N.Path("/x/y.so")]
+
+
+def test_defaults_come_from_the_sized_functions_and_fill_exactly_the_struct():
+    n = physiinter.native()
+    for cls, fn in N.STRUCTS:
+        assert n.has(fn[len("physiinter_"):] + "_sized"), fn
+        s = cls()
+        ctypes.memset(ctypes.byref(s), 0xFF, ctypes.sizeof(s))
+        assert n.default_struct(s) == 0
+        assert s.struct_size == ctypes.sizeof(cls)
+        # the same bytes as the old, full-struct function
+        old = cls()
+        assert getattr(n, fn[len("physiinter_"):])(ctypes.byref(old)) == 0
+        assert bytes(s) == bytes(old), cls.__name__
+
+
+def test_sized_default_writes_at_most_size_bytes_and_refuses_bad_sizes():
+    n = physiinter.native()
+    size = ctypes.sizeof(N.physiinter_request)
+    buf = (ctypes.c_uint8 * (size + 16))()
+    ptr = ctypes.cast(buf, ctypes.POINTER(N.physiinter_request))
+    # an older caller's 16-byte struct (struct_size, persons, text): 16 bytes, struct_size 16
+    ctypes.memset(buf, 0xAB, len(buf))
+    assert n.request_default_sized(ptr, 16) == 0
+    assert ptr.contents.struct_size == 16 and ptr.contents.persons == 0 and not ptr.contents.text
+    assert bytes(buf[16:]) == b"\xab" * (len(buf) - 16)
+    # a larger one: the library's struct and size, the rest untouched
+    ctypes.memset(buf, 0xAB, len(buf))
+    assert n.request_default_sized(ptr, size + 16) == 0
+    assert ptr.contents.struct_size == size and bytes(buf[size:]) == b"\xab" * 16
+    # 3 (shorter than struct_size) and 12 (half of the `text` pointer): refused, nothing written
+    for bad in (0, 3, 12):
+        ctypes.memset(buf, 0xAB, len(buf))
+        assert n.request_default_sized(ptr, bad) == 104  # PHYSIINTER_INVALID_STRUCT_SIZE
+        assert f"`size` is {bad}" in physiinter.last_error_message()
+        assert bytes(buf) == b"\xab" * len(buf)
+    assert n.request_default_sized(None, size) == 100  # PHYSIINTER_NULL_ARGUMENT
+
+
+def test_library_struct_size_uses_the_sized_function():
+    # the structs without a physiinter_<x>_size() export are sized through *_default_sized
+    lib = physiinter.native().lib
+    assert N.library_struct_size(lib, N.physiinter_request, "physiinter_request_default") \
+        == ctypes.sizeof(N.physiinter_request)
+    with pytest.raises(physiinter.StructSizeError, match="refusing to load"):
+        N.check_struct_size(lib, bvh_options_missing_field, "physiinter_bvh_options_default")
