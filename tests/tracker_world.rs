@@ -171,6 +171,37 @@ fn assist_cannot_hold_a_body_in_the_air() {
     assert!(s.assist_up_fraction < 1.0);
 }
 
+/// An agent with no part on the ground gets no upward assist (`root_max_up_airborne` = 0): it
+/// falls at full gravity even while its target stays where it started; with the old behaviour
+/// (the full `root_max_up` = 0.7 in the air) it would sink at 0.3 g.
+#[test]
+fn an_airborne_body_falls_at_full_gravity() {
+    let h = BodyModel::standard(&TrackerConfig::default()).unwrap().skeleton().rest_root_height;
+    let start = Vec3::new(0.0, h + 0.6, 0.0);
+    let drop_after = |airborne: f32| -> (f32, f32) {
+        let cfg = TrackerConfig { root_max_up_airborne: airborne, ..TrackerConfig::default() };
+        let model = BodyModel::standard(&cfg).unwrap();
+        let mut w = World::new(&model, &cfg, 1).unwrap();
+        let pose = AgentPose { root: start, local: [Quat::IDENTITY; NUM_JOINTS], root_velocity: Vec3::ZERO };
+        w.reset(0, &pose).unwrap();
+        let mut b = Bufs::new(1);
+        b.set(0, start, &[Quat::IDENTITY; NUM_JOINTS]);
+        let mut up = 0.0f32;
+        for _ in 0..12 {
+            b.step(&mut w, 1.0 / 60.0).unwrap();
+            up = up.max(w.status(0).unwrap().assist_up_fraction);
+        }
+        (start.y - b.joint(0, joint::PELVIS).y, up)
+    };
+    let free_fall = 0.5 * 9.81 * 0.2f32 * 0.2;
+    let (fell, up) = drop_after(0.0);
+    assert!(fell > 0.85 * free_fall && fell < 1.1 * free_fall, "fell {fell} m in 0.2 s; free fall is {free_fall} m");
+    assert_eq!(up, 0.0, "upward assist in the air");
+    let (held, up) = drop_after(0.7);
+    assert!(held < 0.5 * free_fall, "with 0.7 of body weight in the air the body sinks slowly ({held} m)");
+    assert!(up > 0.5);
+}
+
 #[test]
 fn position_targets_track_like_rotation_targets() {
     let (model, cfg) = setup(1);

@@ -66,6 +66,15 @@ pub struct TrackerConfig {
     /// Root assist: largest upward force as a fraction of body weight (default 0.7). Below 1, so
     /// the assist can never hold a body in the air: gravity and contacts decide the height.
     pub root_max_up: f32,
+    /// Root assist: largest upward force, as a fraction of body weight, while no part of the
+    /// agent touches the ground (default 0). Partner contact can bear a third of a body's
+    /// weight; with the full `root_max_up` still on, a partner's arm then carries the body
+    /// centimetres off the floor, and every hop flies long in what feels like a third of
+    /// gravity. At 0 an airborne body falls as it should. Measured (evaluation prompts of the
+    /// default model, and the eight CMU pairs): Float after mapping of generated clips 8.7 →
+    /// 6.8 mm; on the CMU pairs tracking error 31.9 → 32.7 mm, worst Float on contact frames
+    /// 7.0 → 8.1 mm, and the jumping jacks of 22_16 still fly (Float on flight frames 65 mm).
+    pub root_max_up_airborne: f32,
     /// Root assist: largest downward force as a fraction of body weight (default 0.3).
     pub root_max_down: f32,
     /// Part assist: share of the horizontal assist that pulls every part toward its own target
@@ -179,6 +188,7 @@ impl Default for TrackerConfig {
             root_kd: 35.0,
             root_max_horizontal: 3.0,
             root_max_up: 0.7,
+            root_max_up_airborne: 0.0,
             root_max_down: 0.3,
             part_assist: 1.0,
             part_vertical: 1.0,
@@ -283,6 +293,7 @@ impl TrackerConfig {
         pos("root_kd", self.root_kd, 0.0, 1e4)?;
         pos("root_max_horizontal", self.root_max_horizontal, 0.0, 100.0)?;
         pos("root_max_up", self.root_max_up, 0.0, 0.999)?;
+        pos("root_max_up_airborne", self.root_max_up_airborne, 0.0, 0.999)?;
         pos("root_max_down", self.root_max_down, 0.0, 100.0)?;
         pos("part_assist", self.part_assist, 0.0, 1.0)?;
         pos("foot_assist_gain", self.foot_assist_gain, 0.0, 100.0)?;

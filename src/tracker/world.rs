@@ -5,7 +5,8 @@
 //!
 //! The assist, per physics step: vertically, a pull of the whole body toward the target pelvis
 //! height with gravity compensation capped below body weight (`root_max_up` < 1: it cannot hold
-//! a body in the air); horizontally, each part pulled toward its own target position (feet 3×,
+//! a body in the air), and no upward pull at all while no part touches the ground
+//! (`root_max_up_airborne`); horizontally, each part pulled toward its own target position (feet 3×,
 //! nothing into a touching partner part), the total capped; per-part vertical pulls only as a
 //! zero-sum couple that straightens the posture; and a bounded pelvis orientation torque. The
 //! output pose is solved by IK from where the simulated parts are.
@@ -613,6 +614,7 @@ impl World {
         let mut part_acc = [Vec3::ZERO; NUM_JOINTS];
         let mut part_y = [0.0f32; NUM_JOINTS];
         let mut touching = [false; NUM_JOINTS];
+        let mut grounded = false;
         let mut mean_y = 0.0f32;
         let mut free_mass = 0.0f32;
         let mut total_h = Vec3::ZERO;
@@ -634,6 +636,9 @@ impl World {
                     let other = if pair.collider1 == ch { pair.collider2 } else { pair.collider1 };
                     let Some(oc) = self.colliders.get(other) else { continue };
                     if oc.parent() == Some(self.ground) {
+                        if rc.manifolds.iter().any(|m| m.points.iter().any(|pt| pt.dist < cfg.contact_margin)) {
+                            grounded = true;
+                        }
                         continue;
                     }
                     for m in &rc.manifolds {
@@ -673,6 +678,10 @@ impl World {
             pa.y = part_y[j] * ys;
         }
         let scale = if total_h.length() > max_h { max_h / total_h.length() } else { 1.0 };
+        // No part on the ground: the upward assist drops to `root_max_up_airborne`.
+        if !grounded {
+            f.y = f.y.min(cfg.root_max_up_airborne * weight);
+        }
         let lin_y = Vec3::Y * (f.y / mass);
         let mut applied_h = Vec3::ZERO;
         for (j, part) in self.model.parts().iter().enumerate() {
