@@ -123,7 +123,8 @@ pub struct Request {
 /// 100–220, inside the capture range, and keeps 84 % of a 3 Hz motion's amplitude. σ = 1.5
 /// already smooths below real motion (26–89 m/s³). Measured on the evaluation prompts with the
 /// default bundle (`python3 -m training.evaluate`), with grounding: Float after physical
-/// mapping 12.8 mm without smoothing, 8.7 with σ = 1.
+/// mapping 12.8 mm without smoothing, 8.7 with σ = 1 (before the tracker stopped assisting
+/// airborne bodies, which brought it to 6.8).
 pub const DEFAULT_SMOOTHING_FRAMES: f32 = 1.0;
 
 /// Largest accepted [`Request::smoothing_frames`] (σ = 10 frames, a third of a second, already
