@@ -368,9 +368,10 @@ typedef struct physiinter_metrics {
 // Configuration of the tracker (rates, masses, gains, root and part assist, contacts, failure
 // rule, per-clip smoothing and foot locking): every field of the library's tracker config.
 // Initialise with `physiinter_tracker_config_default` (the library's documented defaults),
-// then change fields; `struct_size` must stay `sizeof(physiinter_tracker_config)`. (A
-// caller built against an older header may pass its smaller `struct_size`, e.g. 280 for the
-// layout that ended at `reserved`: the fields it lacks keep the library defaults.) Every
+// then change fields; keep `struct_size` as the `_default` macro set it. (A caller built
+// against an older header passes its smaller `struct_size`, e.g. 280 for the layout that
+// ended at `reserved`, or 332 for the one that ended at `reserved2`: the fields it lacks keep
+// the library defaults.) Every
 // value is validated when used (`PHYSIINTER_INVALID_ARGUMENT` / `PHYSIINTER_NON_FINITE`
 // naming the field).
 typedef struct physiinter_tracker_config {
@@ -468,6 +469,10 @@ typedef struct physiinter_tracker_config {
     uint8_t output_from_positions;
     // Must be zero.
     uint8_t reserved2[3];
+    // Largest upward root-assist force while no part of the agent touches the ground, as a
+    // fraction of body weight (0..0.999; default 0: an airborne body falls as it should).
+    // (Added after the 332-byte layout that ended at `reserved2`.)
+    float root_max_up_airborne;
 } physiinter_tracker_config;
 
 // What happened to one agent in the last tick, plus running totals since its last reset;

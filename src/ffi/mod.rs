@@ -15,7 +15,9 @@
 //!   call at a time) or `Arc` (shared, read-only, thread-safe). Every constructor has a
 //!   `*_free` that accepts NULL.
 //! - Options structs are `#[repr(C)]` plain data, `uint32_t struct_size` first, no `bool`
-//!   (`u8`), explicit padding, a `*_default(out)` initializer; read them with [`options_in`].
+//!   (`u8`), explicit padding, a `*_default_sized(out, size)` initializer written with
+//!   [`boundary::defaults_out`] (plus the older `*_default(out)`, kept for built programs);
+//!   read them with [`options_in`].
 //! - Strings in: [`str_in`] (UTF-8) / [`path_in`]; enums come in as `u32` and are validated.
 //! - On failure the message goes to this thread's last error text
 //!   (`physiinter_last_error_message`); long-running handles may keep their own as well.

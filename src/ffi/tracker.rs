@@ -59,9 +59,10 @@ impl Castable for physiinter_tracker {
 /// Configuration of the tracker (rates, masses, gains, root and part assist, contacts, failure
 /// rule, per-clip smoothing and foot locking): every field of the library's tracker config.
 /// Initialise with `physiinter_tracker_config_default` (the library's documented defaults),
-/// then change fields; `struct_size` must stay `sizeof(physiinter_tracker_config)`. (A
-/// caller built against an older header may pass its smaller `struct_size`, e.g. 280 for the
-/// layout that ended at `reserved`: the fields it lacks keep the library defaults.) Every
+/// then change fields; keep `struct_size` as the `_default` macro set it. (A caller built
+/// against an older header passes its smaller `struct_size`, e.g. 280 for the layout that
+/// ended at `reserved`, or 332 for the one that ended at `reserved2`: the fields it lacks keep
+/// the library defaults.) Every
 /// value is validated when used (`PHYSIINTER_INVALID_ARGUMENT` / `PHYSIINTER_NON_FINITE`
 /// naming the field).
 #[repr(C)]
@@ -163,6 +164,10 @@ pub struct physiinter_tracker_config {
     pub output_from_positions: u8,
     /// Must be zero.
     pub reserved2: [u8; 3],
+    /// Largest upward root-assist force while no part of the agent touches the ground, as a
+    /// fraction of body weight (0..0.999; default 0: an airborne body falls as it should).
+    /// (Added after the 332-byte layout that ended at `reserved2`.)
+    pub root_max_up_airborne: f32,
 }
 
 /// A C boolean field of the config: 0 or 1, anything else an error naming the field.
@@ -231,6 +236,7 @@ impl physiinter_tracker_config {
             solver_pgs_iterations: c.solver_pgs_iterations.min(u32::MAX as usize) as u32,
             output_from_positions: c.output_from_positions as u8,
             reserved2: [0; 3],
+            root_max_up_airborne: c.root_max_up_airborne,
         }
     }
 
@@ -282,6 +288,7 @@ impl physiinter_tracker_config {
         c.foot_lock_blend_frames = self.foot_lock_blend_frames;
         c.solver_pgs_iterations = self.solver_pgs_iterations as usize;
         c.output_from_positions = output_from_positions;
+        c.root_max_up_airborne = self.root_max_up_airborne;
         c.validate()?;
         Ok(c)
     }
@@ -869,6 +876,7 @@ mod tests {
         r.fail_head_drop = 0.45;
         r.recovery_blend_ticks = 12;
         r.placement_clearance = 0.003;
+        r.root_max_up_airborne = 0.2;
         r.validate().unwrap();
         // Every field of `r` differs from the default (serde sees them all), so an unmapped
         // field would come back as its default and fail the comparison below.

@@ -35,7 +35,7 @@ pub const MAX_COORDINATE: f32 = 1.0e4;
 /// Floats per rigid body in a state snapshot (position 3, rotation 4, linear and angular velocity 3+3).
 const BODY_STATE_FLOATS: usize = 13;
 /// Floats of controller state per agent in a snapshot.
-const CTRL_FLOATS: usize = 3 + 96 + 3 + 96 + 1 + 96 + 1 + 3 + 96 + 3 + 96 + 1 + 1 + 72 + 72;
+const CTRL_FLOATS: usize = 3 + 96 + 3 + 96 + 1 + 96 + 1 + 3 + 96 + 3 + 96 + 1 + 1 + 72 + 72 + 1;
 
 /// Targets of one tick for every agent, in caller-owned flat buffers (agent-major).
 #[derive(Clone, Copy, Debug)]
@@ -134,6 +134,9 @@ struct Ctrl {
     blend_local: [Quat; NUM_JOINTS],
     blend_left: u32,
     failures: u32,
+    /// Some part of the agent touched the ground after the last physics step (read from the
+    /// narrow phase right after it, and kept in the state so a rollback replays exactly).
+    grounded: bool,
 }
 
 struct Agent {
@@ -302,6 +305,7 @@ impl World {
                 blend_local: pose.local,
                 blend_left: 0,
                 failures: 0,
+                grounded: true,
             };
             w.agents.push(Agent {
                 bodies: handles,
@@ -367,7 +371,7 @@ impl World {
             *q = check_quat(*q, j)?;
         }
         let pose = AgentPose { local, ..*pose };
-        self.place(agent, &pose);
+        let bottom = self.place(agent, &pose);
         let mut tp = [Vec3::ZERO; NUM_JOINTS];
         kinematics::forward(self.model.skeleton(), pose.root, &pose.local, &mut tp, None);
         let c = &mut self.agents[agent].ctrl;
@@ -383,12 +387,14 @@ impl World {
         c.out_local = pose.local;
         c.blend_left = 0;
         c.failures = 0;
+        c.grounded = bottom < self.cfg.contact_margin;
         self.agents[agent].status = AgentStatus::default();
         Ok(())
     }
 
     /// Put the bodies of `agent` in `pose` (lifted above the ground); joint frames to match.
-    fn place(&mut self, agent: usize, pose: &AgentPose) {
+    /// Returns the height of its lowest point above the ground surface, metres.
+    fn place(&mut self, agent: usize, pose: &AgentPose) -> f32 {
         let sk = self.model.skeleton();
         let mut pos = [Vec3::ZERO; NUM_JOINTS];
         let mut global = [Quat::IDENTITY; NUM_JOINTS];
@@ -410,6 +416,7 @@ impl World {
                 }
             }
         }
+        low + lift - self.cfg.ground_lift
     }
 
     /// Validate the targets and stage them (rotations, after IK in position mode) in scratch.
@@ -549,12 +556,28 @@ impl World {
                 &(),
                 &(),
             );
+            for a in 0..n {
+                self.agents[a].ctrl.grounded = self.touches_ground(a);
+            }
         }
         self.time += dt as f64;
         for a in 0..n {
             self.finish_agent(a, dt, out);
         }
         Ok(())
+    }
+
+    /// Whether some part of agent `a` has a contact point with the ground closer than
+    /// `contact_margin` in the narrow phase (as of the last physics step).
+    fn touches_ground(&self, a: usize) -> bool {
+        self.agents[a].bodies.iter().filter_map(|&h| self.bodies.get(h)).flat_map(|b| b.colliders()).any(|&ch| {
+            self.narrow_phase.contact_pairs_with(ch).any(|pair| {
+                let other = if pair.collider1 == ch { pair.collider2 } else { pair.collider1 };
+                let PairContacts::Rigid(rc) = &pair.contacts else { return false };
+                self.colliders.get(other).is_some_and(|oc| oc.parent() == Some(self.ground))
+                    && rc.manifolds.iter().any(|m| m.points.iter().any(|pt| pt.dist < self.cfg.contact_margin))
+            })
+        })
     }
 
     /// Set joint motors and the root assist of agent `a` for the substep at fraction `t` of the tick.
@@ -614,7 +637,6 @@ impl World {
         let mut part_acc = [Vec3::ZERO; NUM_JOINTS];
         let mut part_y = [0.0f32; NUM_JOINTS];
         let mut touching = [false; NUM_JOINTS];
-        let mut grounded = false;
         let mut mean_y = 0.0f32;
         let mut free_mass = 0.0f32;
         let mut total_h = Vec3::ZERO;
@@ -636,9 +658,6 @@ impl World {
                     let other = if pair.collider1 == ch { pair.collider2 } else { pair.collider1 };
                     let Some(oc) = self.colliders.get(other) else { continue };
                     if oc.parent() == Some(self.ground) {
-                        if rc.manifolds.iter().any(|m| m.points.iter().any(|pt| pt.dist < cfg.contact_margin)) {
-                            grounded = true;
-                        }
                         continue;
                     }
                     for m in &rc.manifolds {
@@ -679,7 +698,7 @@ impl World {
         }
         let scale = if total_h.length() > max_h { max_h / total_h.length() } else { 1.0 };
         // No part on the ground: the upward assist drops to `root_max_up_airborne`.
-        if !grounded {
+        if !c.grounded {
             f.y = f.y.min(cfg.root_max_up_airborne * weight);
         }
         let lin_y = Vec3::Y * (f.y / mass);
@@ -966,5 +985,8 @@ fn ctrl_io(c: &mut Ctrl, buf: &mut [f32], write: bool) {
     for v in c.tgt_pos.iter_mut().chain(c.prev_pos.iter_mut()) {
         v3(v, buf, &mut i);
     }
+    let mut f = c.grounded as u8 as f32;
+    s1(&mut f, buf, &mut i);
+    c.grounded = f > 0.5;
     debug_assert_eq!(i, CTRL_FLOATS);
 }

@@ -238,12 +238,14 @@ int main(int argc, char **argv) {
     r = req;
     r.keep_model_height = 2;
     CHECK_STATUS(physiinter_generate(gen, &r, NULL, NULL, &none, NULL), PHYSIINTER_INVALID_ARGUMENT);
-    CHECK_STATUS(physiinter_generator_last_error(gen, msg, sizeof msg, &n), PHYSIINTER_OK);
+    /* A malformed request is refused before it reaches the generator: the thread's last error. */
+    CHECK_STATUS(physiinter_last_error_message(msg, sizeof msg, &n), PHYSIINTER_OK);
     CHECK(strstr(msg, "keep_model_height") != NULL);
     r = req;
     r.keep_model_jitter = 255;
     CHECK_STATUS(physiinter_generate(gen, &r, NULL, NULL, &none, NULL), PHYSIINTER_INVALID_ARGUMENT);
-    CHECK_STATUS(physiinter_generator_last_error(gen, msg, sizeof msg, &n), PHYSIINTER_OK);
+    /* A malformed request is refused before it reaches the generator: the thread's last error. */
+    CHECK_STATUS(physiinter_last_error_message(msg, sizeof msg, &n), PHYSIINTER_OK);
     CHECK(strstr(msg, "keep_model_jitter") != NULL);
     r = req;
     r.reserved[3] = 1;

@@ -174,6 +174,7 @@ class physiinter_tracker_config(Structure):
         ("solver_pgs_iterations", c_uint32),
         ("output_from_positions", c_uint8),
         ("reserved2", c_uint8 * 3),
+        ("root_max_up_airborne", c_float),
     ]
 
 
