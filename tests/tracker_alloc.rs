@@ -31,13 +31,20 @@ fn targets(t: f32, n: usize, root: &mut [f32], local: &mut [f32], joints: &mut [
     }
 }
 
-// KNOWN FAILURE (ignored so `cargo test` stays green): ~23 allocations per tick remain (9351 in
-// 400 ticks, default config), all inside rapier 0.36 — none in PhysiInter's code (the C ABI adds
-// none either: tests/ffi_tracker_alloc.rs). Sources, measured with PI_ALLOC_TRACE=1: the step
-// `mem::take`s `ImpulseJointSet::island_events` and the rigid-body modified list, which the
-// tracker refills every tick by updating joint frames and part forces; patching both in a vendored
-// rapier cut the count to 5341, the rest are parry contact manifolds allocated by the narrow phase
-// (`process_pair`) whenever contact pairs appear. A fix belongs upstream (or a multibody rewrite).
+// KNOWN FAILURE (ignored so `cargo test` stays green): ~23 allocations per tick remain (about
+// 9300 in 400 ticks, default config), all inside rapier 0.36 / parry 0.31 — none in PhysiInter's
+// code (the C ABI adds none either: tests/ffi_tracker_alloc.rs). Sources (valgrind --tool=dhat
+// on this test, 600 ticks; PI_ALLOC_TRACE=1 prints backtraces of the first ones):
+// - rapier's step (`PhysicsPipeline::step` substeps, ~3000 blocks) and its set accessors
+//   inlined into `World::step` (~2900): `ImpulseJointSet::get_mut`, the only way to change a
+//   joint motor's target, bumps the joint "assembly epoch", so every step the staged island
+//   solver re-colors and re-lays out all joints (fresh `Vec`s) and `mem::take`s the island
+//   events; `RigidBodySet::get_mut` (forces) refills the modified-bodies list it takes;
+// - the staged solver's init (~800);
+// - parry's contact manifolds (`contact_manifold_pfm_pfm`, EPA silhouettes; ~1200) whenever
+//   contact pairs between people appear.
+// Zero needs an upstream API that updates motor targets without a re-layout, plus buffer reuse
+// in rapier and parry (or a maintained fork of both).
 // Run with `cargo test --release --test tracker_alloc -- --ignored`.
 #[test]
 #[ignore]
