@@ -717,7 +717,10 @@ void physiinter_job_free(const struct physiinter_job *job);
 
 // Copy the report as one JSON object (UTF-8; keys as in `physiinter generate --json`:
 // `steps`, `frames`, `persons`, `timings`, `warnings`, `text_info`, …) into `buf`, with the
-// copy-out convention of `physiinter_status_message`. Thread-safe.
+// copy-out convention of `physiinter_status_message`. `before` holds the metrics of the
+// model's own clip, `after` those of the returned one (grounded, smoothed and mapped, as
+// requested), `ground_shift_mm` each person's vertical shift onto the floor and `mapping` the
+// tracker's report (null without physics). Thread-safe.
 physiinter_status physiinter_report_json(const struct physiinter_report *report,
                                          char *buf,
                                          size_t len,

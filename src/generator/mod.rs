@@ -120,7 +120,7 @@ pub struct Request {
 ///
 /// The model's raw clips are 4–6× as jerky as real motion capture (mean joint jerk 700–1300
 /// m/s³ against 160–310 for the CMU clips, `docs/metrics-cmu.md`); σ = 1 frame brings them to
-/// 100–220, inside the capture range, and keeps 84 % of a 3 Hz motion's amplitude. σ = 1.5
+/// 100–220, inside the capture range, and keeps 82 % of a 3 Hz motion's amplitude. σ = 1.5
 /// already smooths below real motion (26–89 m/s³). Measured on the evaluation prompts with the
 /// default bundle (`python3 -m training.evaluate`), with grounding: Float after physical
 /// mapping 12.8 mm without smoothing, 8.7 with σ = 1 (before the tracker stopped assisting

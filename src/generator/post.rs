@@ -151,7 +151,11 @@ pub fn ground_on_floor(clip: &mut Clip) -> Result<Vec<f32>> {
 
 /// Zero-phase Gaussian smoothing (σ in frames, edges mirrored) of the joint-position block of
 /// de-normalized data `[persons][frames][264]`, in place. σ ≤ 0 leaves the data unchanged.
+///
+/// # Panics
+/// If `raw` is shorter than `persons × frames × 264`.
 pub fn smooth_positions(raw: &mut [f32], persons: usize, frames: usize, sigma: f32) {
+    assert!(raw.len() >= persons * frames * FEATURE_DIM, "smooth_positions: raw holds {} floats, fewer than persons × frames × 264", raw.len());
     if sigma <= 0.0 || frames < 2 {
         return;
     }

@@ -47,6 +47,22 @@ static void sleep_ms(long ms) {
     nanosleep(&ts, NULL);
 }
 
+/* Whether two clips of the same shape have bit-identical joint positions. */
+static int same_positions(const physiinter_clip *x, const physiinter_clip *y) {
+    size_t na = 0, nb = 0;
+    physiinter_clip_positions(x, NULL, 0, &na);
+    physiinter_clip_positions(y, NULL, 0, &nb);
+    if (na != nb || na == 0) return 0;
+    float *a = (float *)malloc(na * sizeof(float));
+    float *b = (float *)malloc(na * sizeof(float));
+    int same = a && b && physiinter_clip_positions(x, a, na, &na) == PHYSIINTER_OK &&
+               physiinter_clip_positions(y, b, nb, &nb) == PHYSIINTER_OK &&
+               memcmp(a, b, na * sizeof(float)) == 0;
+    free(a);
+    free(b);
+    return same;
+}
+
 static void check_clip(const physiinter_clip *clip, uint32_t persons, uint32_t frames) {
     uint32_t p = 0, f = 0;
     float fps = 0.0f;
@@ -153,17 +169,7 @@ int main(int argc, char **argv) {
     /* Same request, same seed: the same clip; one person on request. */
     const physiinter_clip *again = NULL;
     CHECK_STATUS(physiinter_generate(gen, &req, NULL, NULL, &again, NULL), PHYSIINTER_OK);
-    if (clip && again) {
-        size_t na = 0;
-        physiinter_clip_positions(clip, NULL, 0, &na);
-        float *a = (float *)malloc(na * sizeof(float));
-        float *b = (float *)malloc(na * sizeof(float));
-        physiinter_clip_positions(clip, a, na, &na);
-        physiinter_clip_positions(again, b, na, &na);
-        CHECK(memcmp(a, b, na * sizeof(float)) == 0);
-        free(a);
-        free(b);
-    }
+    if (clip && again) CHECK(same_positions(clip, again));
     physiinter_clip_free(again);
 
     /* keep_model_height + keep_model_jitter: the model's own clip (not shifted onto the floor,
@@ -174,17 +180,7 @@ int main(int argc, char **argv) {
     const physiinter_clip *ownclip = NULL;
     const physiinter_report *ownrep = NULL;
     CHECK_STATUS(physiinter_generate(gen, &own, NULL, NULL, &ownclip, &ownrep), PHYSIINTER_OK);
-    if (clip && ownclip) {
-        size_t na = 0;
-        physiinter_clip_positions(clip, NULL, 0, &na);
-        float *a = (float *)malloc(na * sizeof(float));
-        float *b = (float *)malloc(na * sizeof(float));
-        physiinter_clip_positions(clip, a, na, &na);
-        physiinter_clip_positions(ownclip, b, na, &na);
-        CHECK(memcmp(a, b, na * sizeof(float)) != 0);
-        free(a);
-        free(b);
-    }
+    if (clip && ownclip) CHECK(!same_positions(clip, ownclip));
     if (ownrep) {
         size_t nj = 0;
         physiinter_report_json(ownrep, NULL, 0, &nj);
