@@ -250,6 +250,8 @@ fn state_rollback_replays_the_same_motion() {
     w.set_state(&snap).unwrap();
     let second = play(&mut w, &mut b);
     let max = first.iter().zip(&second).map(|(a, c)| (a - c).abs()).fold(0.0f32, f32::max);
-    // The solver's warm-start caches are not part of the state, so replay is close, not bitwise.
-    assert!(max < 0.02, "replay differs by {max} m");
+    // The solver's warm-start caches are not part of the state, so replay is close, not bitwise
+    // (0.2 mm after 30 ticks here). Controller state that lived only in rapier's contact graph
+    // would show as centimetres (1.9 cm when the ground-contact flag was not in the snapshot).
+    assert!(max < 0.002, "replay differs by {max} m");
 }

@@ -366,8 +366,10 @@ pub fn run(data: &[u8]) {
                     r.guidance = inp.f32();
                     r.physics = inp.u8() % 3;
                     r.from_rotations = inp.u8() % 3;
+                    r.keep_model_height = inp.u8() % 3;
+                    r.keep_model_jitter = inp.u8() % 3;
                     if inp.u8() % 4 == 0 {
-                        r.reserved[inp.u8() as usize % 6] = inp.u8();
+                        r.reserved[inp.u8() as usize % r.reserved.len()] = inp.u8();
                     }
                 }
                 let reqp = if inp.u8() % 8 == 0 { std::ptr::null() } else { req.as_ptr() as *const physiinter_request };

@@ -561,9 +561,9 @@ static void test_determinism_and_rollback(const physiinter_body_model *model, fl
     CHECK_STATUS(step_rot(t1, &b1, DT), PHYSIINTER_OK);
     for (k = 0; k < POS * AG; k++) maxd = fmaxf(maxd, fabsf(first[k] - b1.pos[k]));
     printf("   rollback: replayed tick differs by %.2e m (warm-start caches are not state)\n", (double)maxd);
-    /* Close, not bitwise: the solver's warm-start caches are not part of the snapshot (the
-     * same bound as the Rust rollback test, tests/tracker_world.rs). */
-    CHECK(maxd < 0.02f);
+    /* Close, not bitwise: the solver's warm-start caches are not part of the snapshot (about
+     * 1e-8 m for this tick; controller state left out of the snapshot shows as centimetres). */
+    CHECK(maxd < 0.001f);
     free(snap);
     physiinter_tracker_free(t1);
     physiinter_tracker_free(t2);
