@@ -22,7 +22,7 @@ PROMPTS = PROMPTS_GENERIC + ["two people do jumping jacks in sync", "two people 
                              "two people side by side: the first person runs forward, the second person walks forward"]
 
 
-def evaluate(bundle: str, prompts, seeds: int, seconds: float, physics: bool) -> dict:
+def evaluate(bundle: str, prompts, seeds: int, seconds: float, physics: bool, extra=()) -> dict:
     """Mean metrics over prompts x seeds, for both sides of each report: `before` (the model's
     own clip) and `after` (the returned clip: grounded and smoothed, then mapped when
     `physics`). Returns {"before": {...}, "after": {...}}."""
@@ -34,6 +34,7 @@ def evaluate(bundle: str, prompts, seeds: int, seconds: float, physics: bool) ->
                        "--model", bundle, "-o", f"{tmp}/g{i}_{s}"]
                 if not physics:
                     cmd.append("--no-physics")
+                cmd += list(extra)
                 j = json.loads(run(cmd, cwd=ROOT))
                 for side, out in rows.items():
                     m = dict(j[side])
@@ -56,13 +57,16 @@ def main(argv=None) -> None:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--seconds", type=float, default=4.0)
     ap.add_argument("--no-physics-only", action="store_true")
+    ap.add_argument("--smooth", type=float, default=None,
+                    help="passed to `physiinter generate --smooth` (σ in frames; 0 = keep the model's jitter)")
     a = ap.parse_args(argv)
-    kin = evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, False)
+    extra = [] if a.smooth is None else ["--smooth", str(a.smooth)]
+    kin = evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, False, extra)
     res = {"raw": kin["before"], "post": kin["after"]}
     if not a.no_physics_only:
-        res["physics"] = evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, True)["after"]
+        res["physics"] = evaluate(a.bundle, PROMPTS, a.seeds, a.seconds, True, extra)["after"]
     hdr = "| output | pos-vs-rot MPJPE of the raw model output (mm) | MPJPE pos-vs-rot of the clip (mm) | Penetration (mm) | Float (mm) | Skate (cm/s) | Interpenetration (cm³) | jerk (m/s³) | wall s / clip |"
-    lines = [f"`python3 -m training.evaluate {a.bundle} --seeds {a.seeds} --seconds {a.seconds:g}`: {len(PROMPTS)} prompts × "
+    lines = [f"`python3 -m training.evaluate {a.bundle} --seeds {a.seeds} --seconds {a.seconds:g}{'' if a.smooth is None else f' --smooth {a.smooth:g}'}`: {len(PROMPTS)} prompts × "
              f"{a.seeds} seeds, {a.seconds:g} s clips, through `physiinter generate --json` (this 2-core machine).", "",
              hdr, "|---|---|---|---|---|---|---|---|---|"]
     labels = {"raw": "the model's own clip (the report's `before`)",

@@ -122,9 +122,8 @@ pub struct Request {
 /// m/s³ against 160–310 for the CMU clips, `docs/metrics-cmu.md`); σ = 1 frame brings them to
 /// 100–220, inside the capture range, and keeps 82 % of a 3 Hz motion's amplitude. σ = 1.5
 /// already smooths below real motion (26–89 m/s³). Measured on the evaluation prompts with the
-/// default bundle (`python3 -m training.evaluate`), with grounding: Float after physical
-/// mapping 12.8 mm without smoothing, 8.7 with σ = 1 (before the tracker stopped assisting
-/// airborne bodies, which brought it to 6.8).
+/// default bundle, with grounding: Float after physical mapping 10.7 mm without smoothing, 6.8
+/// with σ = 1 (`python3 -m training.evaluate models/default --out e.json [--smooth 0]`).
 pub const DEFAULT_SMOOTHING_FRAMES: f32 = 1.0;
 
 /// Largest accepted [`Request::smoothing_frames`] (σ = 10 frames, a third of a second, already

@@ -70,10 +70,12 @@ pub struct TrackerConfig {
     /// agent touches the ground (default 0). Partner contact can bear a third of a body's
     /// weight; with the full `root_max_up` still on, a partner's arm then carries the body
     /// centimetres off the floor, and every hop flies long in what feels like a third of
-    /// gravity. At 0 an airborne body falls as it should. Measured (evaluation prompts of the
-    /// default model, and the eight CMU pairs): Float after mapping of generated clips 8.7 →
-    /// 6.8 mm; on the CMU pairs tracking error 31.9 → 32.7 mm, worst Float on contact frames
-    /// 7.0 → 8.1 mm, and the jumping jacks of 22_16 still fly (Float on flight frames 65 mm).
+    /// gravity. At 0 an airborne body falls as it should. Measured, 0.7 → 0 (on the eight CMU
+    /// pairs, `PI_CFG=root_max_up_airborne=0.7 cargo test --release --lib probe_cmu_pairs --
+    /// --ignored --nocapture` against the default): tracking error 31.9 → 32.7 mm, worst Float
+    /// on contact frames 7.0 → 8.1 mm, and the jumping jacks of 22_16 still fly (Float on
+    /// flight frames 65 mm). On the generated clips of the evaluation prompts (a development
+    /// build with the value switchable) Float after mapping went 8.7 → 6.8 mm.
     pub root_max_up_airborne: f32,
     /// Root assist: largest downward force as a fraction of body weight (default 0.3).
     pub root_max_down: f32,

@@ -8,6 +8,7 @@
 
 #include <stddef.h>
 #include <stdio.h>
+#include <string.h>
 
 static int failures = 0;
 static int checks = 0;
@@ -34,5 +35,17 @@ static int checks = 0;
                     __FILE__, __LINE__, #expr, (unsigned)st_, (unsigned)(expected), msg_); \
         }                                                                                  \
     } while (0)
+
+/* This thread's last error text contains `needle` (printed to stderr when it does not). */
+static inline int last_error_has(const char *needle) {
+    char msg[1024] = "";
+    size_t n = 0;
+    physiinter_last_error_message(msg, sizeof msg, &n);
+    if (strstr(msg, needle) == NULL) {
+        fprintf(stderr, "   last error \"%s\" lacks \"%s\"\n", msg, needle);
+        return 0;
+    }
+    return 1;
+}
 
 #endif

@@ -46,17 +46,6 @@ static union {
 
 static char data_dir[1024];
 
-static int last_error_has(const char *needle) {
-    char msg[1024] = "";
-    size_t n = 0;
-    physiinter_last_error_message(msg, sizeof msg, &n);
-    if (strstr(msg, needle) == NULL) {
-        fprintf(stderr, "   last error \"%s\" lacks \"%s\"\n", msg, needle);
-        return 0;
-    }
-    return 1;
-}
-
 static int all_guard(const unsigned char *p, size_t n) {
     for (size_t i = 0; i < n; i++)
         if (p[i] != GUARD) return 0;

@@ -21,18 +21,6 @@
 #define HEAD 15
 #define DT (1.0f / 60.0f)
 
-/* The last error text contains `needle`. */
-static int last_error_has(const char *needle) {
-    char msg[1024] = "";
-    size_t n = 0;
-    physiinter_last_error_message(msg, sizeof msg, &n);
-    if (strstr(msg, needle) == NULL) {
-        fprintf(stderr, "   last error \"%s\" lacks \"%s\"\n", msg, needle);
-        return 0;
-    }
-    return 1;
-}
-
 #define CHECK_ERR(expr, status, needle)                                                    \
     do {                                                                                   \
         CHECK_STATUS(expr, status);                                                        \
