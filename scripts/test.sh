@@ -33,6 +33,8 @@ if grep -qE "^warning" "$tmp/build.log"; then
     echo "the build has warnings (keep warnings at zero): the run continues, then fails" >&2
 fi
 cargo test --lib --bins --tests --examples
+step "allocation-free ticks (release: rapier's debug assertions allocate)"
+cargo test --release --test tracker_alloc --test ffi_tracker_alloc
 step "fuzz targets: corpus + 20 s of mutations each (scripts/fuzz.sh --ci)"; scripts/fuzz.sh --ci
 step "cargo test --doc"
 cargo test --doc

@@ -1,7 +1,8 @@
-//! The tracker's C ABI adds no heap allocation to the per-tick path: a counting global allocator
-//! (this test binary only) compares `physiinter_tracker_step_*` / `_get_state` / `_set_state` /
-//! `_status` with the same ticks run on a `World` directly (rapier's own per-step allocations,
-//! documented in tests/tracker_alloc.rs, are the same on both sides and cancel out).
+//! The tracker's C ABI ticks without heap allocation: a counting global allocator (this test
+//! binary only) watches `physiinter_tracker_step_*` / `_get_state` / `_set_state` / `_status`,
+//! and compares them with the same ticks run on a `World` directly. Both sides must allocate
+//! the same in every tick (the C ABI is conversion only), and nothing at all once the world
+//! has warmed up (tests/tracker_alloc.rs says what the first ticks size).
 
 mod common;
 
@@ -29,8 +30,11 @@ fn targets(t: usize, n: usize, h: f32, root: &mut [f32], local: &mut [f32]) {
     }
 }
 
+// Release builds only: rapier's debug assertions allocate; scripts/test.sh runs it with
+// `--release`.
 #[test]
-fn c_abi_step_allocates_nothing_beyond_world_step() {
+#[cfg_attr(debug_assertions, ignore = "rapier's debug assertions allocate: run with --release")]
+fn c_abi_ticks_without_heap_allocation() {
     let n = 2;
     let cfg = TrackerConfig::default();
     let model = BodyModel::standard(&cfg).unwrap();
@@ -90,14 +94,14 @@ fn c_abi_step_allocates_nothing_beyond_world_step() {
         // Same simulation on both sides (the C ABI is conversion only) ...
         assert_eq!(pos, pos2, "tick {tick}: the C ABI changed the simulation");
         assert_eq!(ol, ol2);
-        // ... and, after a warm-up in which rapier's buffers grow, the same allocations.
-        if tick >= 50 {
+        // ... the same allocations in every tick, and none after the warm-up.
+        assert_eq!(a, b, "tick {tick}: World::step made {a} allocations, the C ABI {b}");
+        if tick >= 100 {
             direct += a;
             ffi += b;
-            assert_eq!(a, b, "tick {tick}: World::step made {a} allocations, the C ABI {b}");
         }
     }
-    eprintln!("250 ticks: World directly {direct} allocations, through the C ABI {ffi}");
+    assert_eq!((direct, ffi), (0, 0), "ticks 100-299: World directly {direct} allocations, through the C ABI {ffi}");
     unsafe {
         physiinter_tracker_free(tracker);
         physiinter_body_model_free(model_h);

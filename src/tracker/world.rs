@@ -1,7 +1,9 @@
 //! `World`: the mutable multi-agent simulation (rapier bodies, joints, ground) and its per-tick
 //! control loop — joint motors, the bounded assist, failure detection and recovery — with
-//! caller-owned flat buffers (no allocation in this crate's code per tick; rapier 0.36 still
-//! allocates internally, see tests/tracker_alloc.rs).
+//! caller-owned flat buffers. A tick does not allocate once the world has warmed up (the first
+//! ticks size the physics solver's buffers): `World::new` reserves every contact pair the scene
+//! can have, and rapier/parry are vendored with patches that keep their per-step buffers
+//! (third_party/README.md, tests/tracker_alloc.rs).
 //!
 //! The assist, per physics step: vertically, a pull of the whole body toward the target pelvis
 //! height with gravity compensation capped below body weight (`root_max_up` < 1: it cannot hold
@@ -219,16 +221,18 @@ impl World {
             impulse_joints: ImpulseJointSet::new(),
             multibody_joints: MultibodyJointSet::new(),
             soft_bodies: SoftBodySet::new(),
-            ccd: CCDSolver::new(),
+            ccd: CCDSolver::with_capacity(agents * NUM_JOINTS, 1),
             agents: Vec::with_capacity(agents),
             ground: RigidBodyHandle::invalid(),
             time: 0.0,
         };
         let ground_group = Group::from_bits_truncate(1 << 31);
-        let ground = w.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, -1.0 + cfg.ground_lift, 0.0)));
+        let ground = w.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, cfg.ground_lift, 0.0)));
         w.ground = ground;
+        // A half-space: parry has a dedicated, allocation-free contact routine for it against
+        // balls and capsules (a box ground goes through GJK/EPA, which allocates per contact).
         w.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(1000.0, 1.0, 1000.0)
+            ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vec3::Y))
                 .friction(cfg.friction)
                 .restitution(0.0)
                 .collision_groups(InteractionGroups::new(ground_group, Group::ALL, InteractionTestMode::And)),
@@ -318,6 +322,34 @@ impl World {
             });
             w.place(a, &pose);
         }
+        // Every contact pair the scene can have (each part with the ground, each part with each
+        // part of every other agent) is allocated now, so contacts that start and stop during a
+        // tick do not allocate (our rapier patch, third_party/README.md).
+        let parts = NUM_JOINTS;
+        let pairs = agents * parts + agents * (agents - 1) / 2 * parts * parts;
+        w.narrow_phase.reserve_contact_pairs(pairs, agents * parts);
+        w.pipeline.reserve_pair_events(2 * pairs);
+        let colliders = 1 + agents * parts;
+        let handles: Vec<_> = w.colliders.iter().map(|(h, _)| h).collect();
+        w.broad_phase.reserve_pairs(pairs, colliders * colliders / 2, handles, 1 + (agents - 1) * parts + parts);
+        // A zero-length physics step takes in the new bodies (broad phase, contact pairs,
+        // islands) now rather than in the first tick; no time passes, nothing moves.
+        w.params.dt = 0.0;
+        w.pipeline.step(
+            w.gravity,
+            &w.params,
+            &mut w.islands,
+            &mut w.broad_phase,
+            &mut w.narrow_phase,
+            &mut w.bodies,
+            &mut w.colliders,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+            &mut w.soft_bodies,
+            &mut w.ccd,
+            &(),
+            &(),
+        );
         Ok(w)
     }
 
@@ -411,9 +443,9 @@ impl World {
                 b.reset_torques(true);
             }
             if let Some(h) = a.joints[j] {
-                if let Some(jt) = self.impulse_joints.get_mut(h, true) {
-                    jt.data.set_local_frame1(Pose::from_parts(sk.offsets[j], pose.local[j]));
-                }
+                self.impulse_joints.update_params(h, |d| {
+                    d.set_local_frame1(Pose::from_parts(sk.offsets[j], pose.local[j]));
+                });
             }
         }
         low + lift - self.cfg.ground_lift
@@ -482,7 +514,8 @@ impl World {
 
     /// Advance every agent by `dt` seconds toward `targets`, writing the simulated poses into
     /// `out`. Runs `max(1, round(dt · physics_hz))` physics steps with targets interpolated from
-    /// the previous tick's. On error nothing changes (world and `out` untouched). Never allocates.
+    /// the previous tick's. On error nothing changes (world and `out` untouched). Does not
+    /// allocate once the world has warmed up (its first ticks size the physics solver's buffers).
     pub fn step(&mut self, targets: &Targets<'_>, dt: f32, out: &mut PoseOut<'_>) -> Result<()> {
         if !dt.is_finite() {
             return Err(Error::NonFinite(format!("tick dt is {dt}")));
@@ -589,17 +622,20 @@ impl World {
         for j in 1..NUM_JOINTS {
             let q = nlerp(c.prev_local[j], c.tgt_local[j], t);
             let Some(h) = ag.joints[j] else { continue };
-            let Some(jt) = self.impulse_joints.get_mut(h, false) else { continue };
-            jt.data.set_local_frame1(Pose::from_parts(sk.offsets[j], q));
-            if ff {
-                // Target angular velocity of the local rotation, in the joint's (target) frame.
-                let w = q.inverse() * (rot_vector(c.prev_local[j], c.tgt_local[j]) / dt);
-                let g = self.cfg.gains[j];
-                let (kp, kd) = (g.kp * self.cfg.gain_scale, g.kd * self.cfg.gain_scale);
-                jt.data.set_motor(JointAxis::AngX, 0.0, w.x, kp, kd);
-                jt.data.set_motor(JointAxis::AngY, 0.0, w.y, kp, kd);
-                jt.data.set_motor(JointAxis::AngZ, 0.0, w.z, kp, kd);
-            }
+            // Frames and motor targets only: the solver keeps its joint layout (our rapier
+            // patch, third_party/README.md), so a tick does not allocate.
+            let w = q.inverse() * (rot_vector(c.prev_local[j], c.tgt_local[j]) / dt);
+            let g = self.cfg.gains[j];
+            let (kp, kd) = (g.kp * self.cfg.gain_scale, g.kd * self.cfg.gain_scale);
+            self.impulse_joints.update_params(h, |d| {
+                d.set_local_frame1(Pose::from_parts(sk.offsets[j], q));
+                if ff {
+                    // Target angular velocity of the local rotation, in the joint's (target) frame.
+                    d.set_motor(JointAxis::AngX, 0.0, w.x, kp, kd);
+                    d.set_motor(JointAxis::AngY, 0.0, w.y, kp, kd);
+                    d.set_motor(JointAxis::AngZ, 0.0, w.z, kp, kd);
+                }
+            });
         }
         // Root assist: a whole-body acceleration field (force ∝ part mass), bounded in total.
         let cfg = &self.cfg;
@@ -893,9 +929,9 @@ impl World {
             ag.status.failures = ag.ctrl.failures;
             for j in 1..NUM_JOINTS {
                 if let Some(h) = ag.joints[j] {
-                    if let Some(jt) = self.impulse_joints.get_mut(h, true) {
-                        jt.data.set_local_frame1(Pose::from_parts(sk.offsets[j], ag.ctrl.tgt_local[j]));
-                    }
+                    self.impulse_joints.update_params(h, |d| {
+                        d.set_local_frame1(Pose::from_parts(sk.offsets[j], ag.ctrl.tgt_local[j]));
+                    });
                 }
             }
         }

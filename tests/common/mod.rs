@@ -46,6 +46,12 @@ unsafe impl GlobalAlloc for Counting {
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
         if ARMED.load(Ordering::Relaxed) {
             COUNT.fetch_add(1, Ordering::Relaxed);
+            if TRACE_LEFT.load(Ordering::Relaxed) > 0 {
+                TRACE_LEFT.fetch_sub(1, Ordering::Relaxed);
+                ARMED.store(false, Ordering::Relaxed);
+                eprintln!("realloc {} bytes:\n{}", n, std::backtrace::Backtrace::force_capture());
+                ARMED.store(true, Ordering::Relaxed);
+            }
         }
         unsafe { System.realloc(p, l, n) }
     }
