@@ -8,8 +8,9 @@ quaternions (x, y, z, w) as local rotations (the root's is its global orientatio
 from __future__ import annotations
 
 import ctypes
+from contextlib import contextmanager
 from ctypes import POINTER, byref, c_float, c_size_t
-from typing import Mapping, Optional, Tuple, Union
+from typing import Iterator, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
@@ -103,6 +104,21 @@ class BodyModel(_Handle):
         self._ptr = out
 
 
+@contextmanager
+def _model_or_temporary(model: Optional[BodyModel], c) -> Iterator[BodyModel]:
+    """`model`, or (when it is None) a temporary BodyModel made with config `c`, closed on exit."""
+    if model is not None and not isinstance(model, BodyModel):
+        raise TypeError(f"model must be a BodyModel, not {type(model).__name__}")
+    if model is not None:
+        yield model
+        return
+    m = BodyModel(c)
+    try:
+        yield m
+    finally:
+        m.close()
+
+
 class Tracker(_Handle):
     """A simulated scene with `agents` humanoids (1..16) tracking per-tick targets.
 
@@ -121,17 +137,10 @@ class Tracker(_Handle):
         if agents < 0 or agents > 0xFFFFFFFF:
             raise ValueError(f"agents must be in 1..16, got {agents}")
         c = _config(config)
-        own_model = model is None
-        if model is not None and not isinstance(model, BodyModel):
-            raise TypeError(f"model must be a BodyModel, not {type(model).__name__}")
-        m = BodyModel(c) if own_model else model
-        try:
+        with _model_or_temporary(model, c) as m:
             out = POINTER(N.physiinter_tracker)()
             check(self._n.tracker_new(m.ptr, _cfg_ptr(c), agents, byref(out)), "Tracker")
             self._ptr = out
-        finally:
-            if own_model:
-                m.close()
         self.agents = agents
 
     def reset(self, agent: int, root, local, root_velocity=None) -> None:
@@ -208,17 +217,10 @@ def map_clip(clip: Clip, config: ConfigLike = None, *, model: Optional[BodyModel
         raise TypeError(f"clip must be a Clip, not {type(clip).__name__}")
     n = N.native()
     c = _config(config)
-    own_model = model is None
-    if model is not None and not isinstance(model, BodyModel):
-        raise TypeError(f"model must be a BodyModel, not {type(model).__name__}")
-    m = BodyModel(c) if own_model else model
-    try:
+    with _model_or_temporary(model, c) as m:
         out = POINTER(N.physiinter_clip)()
         rep = POINTER(N.physiinter_report)()
         check(n.map_clip(m.ptr, _cfg_ptr(c), clip.ptr, byref(out), byref(rep)), "map_clip")
-    finally:
-        if own_model:
-            m.close()
     mapped = Clip(out)
     return mapped, Report(rep).data
 
