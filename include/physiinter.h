@@ -800,10 +800,10 @@ physiinter_status physiinter_body_model_new(const struct physiinter_tracker_conf
 void physiinter_body_model_free(const struct physiinter_body_model *model);
 
 // Create a tracker: a ground plane plus `agents` (1..16) humanoids of `model`, standing in
-// the rest pose 2 m apart along X, simulated with `config` (NULL = defaults). Memory is
-// allocated here (every contact pair the scene can have included) and, while the physics
-// solver sizes its buffers, in the first ticks; after those, stepping does not allocate
-// (measured: none in 500 ticks after 100 of warm-up). On success `*out_tracker` receives the tracker
+// the rest pose 2 m apart along X, simulated with `config` (NULL = defaults). All memory is
+// allocated here (every contact pair the scene can have, and the physics solver's buffers,
+// sized by a few ticks that are then undone); stepping does not allocate. On success
+// `*out_tracker` receives the tracker
 // (free it with `physiinter_tracker_free`). Thread-safe (the new tracker is owned: see
 // `physiinter_tracker`).
 physiinter_status physiinter_tracker_new(const struct physiinter_body_model *model,
@@ -845,7 +845,7 @@ physiinter_status physiinter_tracker_reset(struct physiinter_tracker *tracker,
 // physics_hz))` physics steps with targets interpolated from the previous tick's. A target
 // far from the body (a teleport) is handled as a failure and recovery, see
 // `physiinter_tracker_status`. On any error the tracker is left exactly as it was. Does not
-// allocate once the tracker has warmed up (see `physiinter_tracker_new`).
+// allocate.
 physiinter_status physiinter_tracker_step_rotations(struct physiinter_tracker *tracker,
                                                     const float *root,
                                                     size_t root_len,

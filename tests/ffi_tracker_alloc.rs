@@ -1,8 +1,8 @@
 //! The tracker's C ABI ticks without heap allocation: a counting global allocator (this test
 //! binary only) watches `physiinter_tracker_step_*` / `_get_state` / `_set_state` / `_status`,
 //! and compares them with the same ticks run on a `World` directly. Both sides must allocate
-//! the same in every tick (the C ABI is conversion only), and nothing at all once the world
-//! has warmed up (tests/tracker_alloc.rs says what the first ticks size).
+//! nothing in any tick, from the first (all memory is allocated at creation, see
+//! tests/tracker_alloc.rs).
 
 mod common;
 
@@ -94,14 +94,11 @@ fn c_abi_ticks_without_heap_allocation() {
         // Same simulation on both sides (the C ABI is conversion only) ...
         assert_eq!(pos, pos2, "tick {tick}: the C ABI changed the simulation");
         assert_eq!(ol, ol2);
-        // ... the same allocations in every tick, and none after the warm-up.
-        assert_eq!(a, b, "tick {tick}: World::step made {a} allocations, the C ABI {b}");
-        if tick >= 100 {
-            direct += a;
-            ffi += b;
-        }
+        // ... and no allocation on either side.
+        direct += a;
+        ffi += b;
     }
-    assert_eq!((direct, ffi), (0, 0), "ticks 100-299: World directly {direct} allocations, through the C ABI {ffi}");
+    assert_eq!((direct, ffi), (0, 0), "300 ticks: World directly {direct} allocations, through the C ABI {ffi}");
     unsafe {
         physiinter_tracker_free(tracker);
         physiinter_body_model_free(model_h);

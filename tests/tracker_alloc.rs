@@ -2,13 +2,14 @@
 //! (this test binary only) watches `World::step` (rotation and position targets, with contacts
 //! between agents), state get/set and a failure recovery, for two and for four agents.
 //!
-//! What it rests on: `World::new` reserves every contact pair the scene can have (rapier and
-//! parry are vendored with small patches for this, `third_party/README.md`), joint motor
-//! targets change without invalidating the solver's joint layout, and the engine's per-step
-//! buffers are kept. The first ticks of a world still size the solver's per-contact buffers
-//! (a few hundred allocations in tick 0, none after the first few ticks here), so each test
-//! warms up for 100 ticks (contacts between the agents start within them) before it counts.
-//! `PI_ALLOC_TRACE=N` prints the backtraces of the first N counted allocations.
+//! Counting starts with the first tick after `World::new`: all memory is allocated at creation.
+//! What that rests on: `World::new` reserves every contact pair the scene can have and room for
+//! the agents' islands to merge, and simulates a few ticks that it then undoes, so the solver
+//! sizes its buffers; joint motor targets change without invalidating the solver's joint
+//! layout; the engine's per-step buffers are kept (rapier and parry are vendored with small
+//! patches for this, `third_party/README.md`).
+//! `PI_ALLOC_TRACE=N` prints the backtraces of the first N counted allocations,
+//! `PI_ALLOC_PER_TICK=1` the ticks that allocated.
 
 mod common;
 
@@ -53,9 +54,9 @@ fn targets(t: f32, n: usize, root: &mut [f32], local: &mut [f32], joints: &mut [
     }
 }
 
-/// Runs `ticks` ticks of `n` agents; returns the heap allocations of the ticks from `warmup`
-/// on, and whether contacts between agents and a recovery happened.
-fn run(n: usize, warmup: usize, ticks: usize) -> usize {
+/// Runs the first `ticks` ticks of a new world of `n` agents; returns their heap allocations.
+/// Asserts that agent 0's hands met another agent and that a recovery happened.
+fn run(n: usize, ticks: usize) -> usize {
     let cfg = TrackerConfig::default();
     let model = BodyModel::standard(&cfg).unwrap();
     let mut w = World::new(&model, &cfg, n).unwrap();
@@ -63,11 +64,12 @@ fn run(n: usize, warmup: usize, ticks: usize) -> usize {
     let (mut pos, mut ol, mut vel) = (vec![0.0; POSITION_FLOATS * n], vec![0.0; ROTATION_FLOATS * n], vec![0.0; 3 * n]);
     let mut state = vec![0.0; w.state_len()];
     let dt = 1.0 / 60.0;
-    let teleport = warmup + (ticks - warmup) * 3 / 4;
+    let teleport = ticks * 3 / 4;
     if let Some(n) = std::env::var("PI_ALLOC_TRACE").ok().and_then(|v| v.parse().ok()) {
         common::trace_first(n);
     }
     let mut counted_allocs = 0;
+    let mut per = Vec::new();
     let mut closest = f32::INFINITY;
     for tick in 0..ticks {
         targets(tick as f32 * dt, n, &mut root, &mut local, &mut joints, &model);
@@ -79,7 +81,7 @@ fn run(n: usize, warmup: usize, ticks: usize) -> usize {
             }
         }
         let mut out = PoseOut { positions: &mut pos, local: &mut ol, root_velocity: &mut vel };
-        let mut tick_body = || {
+        let tick_body = || {
             if tick % 2 == 0 {
                 w.step(&Targets::Rotations { root: &root, local: &local }, dt, &mut out).unwrap();
             } else {
@@ -90,11 +92,11 @@ fn run(n: usize, warmup: usize, ticks: usize) -> usize {
                 w.set_state(&state).unwrap();
             }
         };
-        if tick >= warmup {
-            counted_allocs += common::counted(tick_body).1;
-        } else {
-            tick_body();
+        let a = common::counted(tick_body).1;
+        if a > 0 {
+            per.push((tick, a));
         }
+        counted_allocs += a;
         // The hands of agent 0 against the other agents' joints: are they really in contact?
         for hand in [joint::LEFT_WRIST, joint::RIGHT_WRIST] {
             let p = Vec3::from_slice(&pos[3 * hand..3 * hand + 3]);
@@ -108,17 +110,22 @@ fn run(n: usize, warmup: usize, ticks: usize) -> usize {
     }
     assert!(w.status(0).unwrap().failures >= 1, "the teleport should have triggered a recovery");
     assert!(closest < 0.15, "agent 0's hands never came near another agent (closest {closest} m)");
+    if std::env::var_os("PI_ALLOC_PER_TICK").is_some() {
+        eprintln!("{n} agents, ticks that allocated (tick, allocations): {per:?}");
+    }
     counted_allocs
 }
 
 // One test (the allocator counts every thread, so two tests running at once would count each
 // other's allocations). Release builds only: rapier's debug assertions allocate (validation
-// code); scripts/test.sh runs it with `--release`.
+// code); scripts/test.sh runs it with `--release`. The agents are created 2 m apart and their
+// first targets put them 0.5 m apart, so the first ticks also pull them together: contacts
+// between them start (and their islands merge) inside the count.
 #[test]
 #[cfg_attr(debug_assertions, ignore = "rapier's debug assertions allocate: run with --release")]
 fn two_and_four_agents_tick_without_heap_allocation() {
-    let allocs = run(2, 100, 600);
-    assert_eq!(allocs, 0, "{allocs} heap allocations in 500 ticks of two agents");
-    let allocs = run(4, 100, 400);
-    assert_eq!(allocs, 0, "{allocs} heap allocations in 300 ticks of four agents");
+    let allocs = run(2, 600);
+    assert_eq!(allocs, 0, "{allocs} heap allocations in the first 600 ticks of two agents");
+    let allocs = run(4, 400);
+    assert_eq!(allocs, 0, "{allocs} heap allocations in the first 400 ticks of four agents");
 }

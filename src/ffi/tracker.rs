@@ -440,10 +440,10 @@ pub unsafe extern "C" fn physiinter_body_model_free(model: *const physiinter_bod
 }
 
 /// Create a tracker: a ground plane plus `agents` (1..16) humanoids of `model`, standing in
-/// the rest pose 2 m apart along X, simulated with `config` (NULL = defaults). Memory is
-/// allocated here (every contact pair the scene can have included) and, while the physics
-/// solver sizes its buffers, in the first ticks; after those, stepping does not allocate
-/// (measured: none in 500 ticks after 100 of warm-up). On success `*out_tracker` receives the tracker
+/// the rest pose 2 m apart along X, simulated with `config` (NULL = defaults). All memory is
+/// allocated here (every contact pair the scene can have, and the physics solver's buffers,
+/// sized by a few ticks that are then undone); stepping does not allocate. On success
+/// `*out_tracker` receives the tracker
 /// (free it with `physiinter_tracker_free`). Thread-safe (the new tracker is owned: see
 /// `physiinter_tracker`).
 #[no_mangle]
@@ -631,7 +631,7 @@ unsafe fn step_impl(
 /// physics_hz))` physics steps with targets interpolated from the previous tick's. A target
 /// far from the body (a teleport) is handled as a failure and recovery, see
 /// `physiinter_tracker_status`. On any error the tracker is left exactly as it was. Does not
-/// allocate once the tracker has warmed up (see `physiinter_tracker_new`).
+/// allocate.
 #[no_mangle]
 pub unsafe extern "C" fn physiinter_tracker_step_rotations(
     tracker: *mut physiinter_tracker,

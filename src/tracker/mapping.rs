@@ -118,7 +118,7 @@ pub fn map_clip(model: &BodyModel, cfg: &TrackerConfig, clip: &Clip) -> Result<(
     if !(5.0..=1000.0).contains(&fps) {
         return Err(Error::invalid(format!("map_clip needs a clip rate in [5, 1000] fps, got {fps}")));
     }
-    let mut world = World::new(model, cfg, np)?;
+    let mut world = World::unprimed(model, cfg, np)?;
     let dt = 1.0 / fps;
     let mut root = vec![0.0f32; 3 * np];
     let mut local = vec![0.0f32; ROTATION_FLOATS * np];

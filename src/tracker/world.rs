@@ -1,9 +1,8 @@
 //! `World`: the mutable multi-agent simulation (rapier bodies, joints, ground) and its per-tick
 //! control loop — joint motors, the bounded assist, failure detection and recovery — with
-//! caller-owned flat buffers. A tick does not allocate once the world has warmed up (the first
-//! ticks size the physics solver's buffers): `World::new` reserves every contact pair the scene
-//! can have, and rapier/parry are vendored with patches that keep their per-step buffers
-//! (third_party/README.md, tests/tracker_alloc.rs).
+//! caller-owned flat buffers. A tick does not allocate: `World::new` reserves every contact pair
+//! the scene can have and primes the solver's buffers, and rapier/parry are vendored with
+//! patches that keep their per-step buffers (third_party/README.md, tests/tracker_alloc.rs).
 //!
 //! The assist, per physics step: vertically, a pull of the whole body toward the target pelvis
 //! height with gravity compensation capped below body weight (`root_max_up` < 1: it cannot hold
@@ -192,9 +191,69 @@ fn rot_vector(from: Quat, to: Quat) -> Vec3 {
     }
 }
 
+/// Contact pairs [`World::new`] reserves for a scene of `agents`: every pair it can have (each
+/// part with the ground and with each part of every other agent), at most
+/// [`MAX_RESERVED_PAIRS`].
+fn contact_pairs(agents: usize) -> usize {
+    let all = agents * NUM_JOINTS + agents * agents.saturating_sub(1) / 2 * NUM_JOINTS * NUM_JOINTS;
+    all.min(MAX_RESERVED_PAIRS)
+}
+
+/// The most contact pairs a world reserves (about 2.3 KB each): all the pairs of up to four
+/// agents (3552). Larger scenes reach more only when many agents pile into each other (a pair
+/// exists while two parts' bounding boxes overlap); pairs beyond this allocate.
+const MAX_RESERVED_PAIRS: usize = 4096;
+
+/// Ticks simulated (and undone) by [`World::new`] so that the physics solver sizes its buffers
+/// at creation rather than in the first ticks.
+const PRIMING_TICKS: usize = 10;
+
 impl World {
     /// A world with `agents` humanoids of `model` standing in their rest pose 2 m apart along X.
+    ///
+    /// Everything a tick needs is allocated here: every contact pair the scene can have, and
+    /// the physics solver's buffers, sized by a few ticks of the agents standing still that are
+    /// then undone (the state from before them is restored; only the solver's warm start
+    /// remembers them). After this, ticks do not allocate (tests/tracker_alloc.rs).
     pub fn new(model: &BodyModel, cfg: &TrackerConfig, agents: usize) -> Result<World> {
+        let mut w = Self::unprimed(model, cfg, agents)?;
+        w.prime()?;
+        Ok(w)
+    }
+
+    /// Simulates [`PRIMING_TICKS`] ticks of every agent holding its current targets, then
+    /// restores the state and statuses from before them.
+    fn prime(&mut self) -> Result<()> {
+        let n = self.agents.len();
+        let mut state = vec![0.0; self.state_len()];
+        self.get_state(&mut state)?;
+        let statuses: Vec<AgentStatus> = self.agents.iter().map(|a| a.status).collect();
+        let (mut root, mut local) = (vec![0.0; 3 * n], vec![0.0; ROTATION_FLOATS * n]);
+        for (a, ag) in self.agents.iter().enumerate() {
+            root[3 * a..3 * a + 3].copy_from_slice(&ag.ctrl.tgt_root.to_array());
+            for (j, q) in ag.ctrl.tgt_local.iter().enumerate() {
+                local[a * ROTATION_FLOATS + 4 * j..a * ROTATION_FLOATS + 4 * j + 4].copy_from_slice(&q.to_array());
+            }
+        }
+        let (mut pos, mut ol, mut vel) = (vec![0.0; POSITION_FLOATS * n], vec![0.0; ROTATION_FLOATS * n], vec![0.0; 3 * n]);
+        for _ in 0..PRIMING_TICKS {
+            let mut out = PoseOut { positions: &mut pos, local: &mut ol, root_velocity: &mut vel };
+            self.step(&Targets::Rotations { root: &root, local: &local }, 1.0 / 60.0, &mut out)?;
+        }
+        self.set_state(&state)?;
+        for (ag, st) in self.agents.iter_mut().zip(statuses) {
+            ag.status = st;
+        }
+        // The islands (one per agent by now) get room for all of them merging into one, as
+        // they do when the agents touch.
+        let (parts, pairs) = (NUM_JOINTS, contact_pairs(n));
+        self.islands.reserve_islands(n * parts, pairs, n * (parts - 1));
+        Ok(())
+    }
+
+    /// Like [`World::new`] without the priming ticks: for mapping a whole clip, where creation
+    /// time counts and allocations in the first ticks do not.
+    pub(crate) fn unprimed(model: &BodyModel, cfg: &TrackerConfig, agents: usize) -> Result<World> {
         cfg.validate()?;
         if agents == 0 || agents > MAX_AGENTS {
             return Err(Error::invalid(format!("agents must be in 1..={MAX_AGENTS}, got {agents}")));
@@ -227,12 +286,14 @@ impl World {
             time: 0.0,
         };
         let ground_group = Group::from_bits_truncate(1 << 31);
-        let ground = w.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, cfg.ground_lift, 0.0)));
+        let ground = w.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, -1.0 + cfg.ground_lift, 0.0)));
         w.ground = ground;
-        // A half-space: parry has a dedicated, allocation-free contact routine for it against
-        // balls and capsules (a box ground goes through GJK/EPA, which allocates per contact).
+        // A box, not a half-space: with a half-space ground a rollback replay (set_state, then
+        // the same tick again) differed by centimetres (tests/c/test_tracker.c); with the box
+        // it is exact to 1e-7 m. Its contacts go through parry's GJK/EPA path, which our parry
+        // patches keep free of allocations (third_party/README.md).
         w.colliders.insert_with_parent(
-            ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vec3::Y))
+            ColliderBuilder::cuboid(1000.0, 1.0, 1000.0)
                 .friction(cfg.friction)
                 .restitution(0.0)
                 .collision_groups(InteractionGroups::new(ground_group, Group::ALL, InteractionTestMode::And)),
@@ -326,9 +387,11 @@ impl World {
         // part of every other agent) is allocated now, so contacts that start and stop during a
         // tick do not allocate (our rapier patch, third_party/README.md).
         let parts = NUM_JOINTS;
-        let pairs = agents * parts + agents * (agents - 1) / 2 * parts * parts;
-        w.narrow_phase.reserve_contact_pairs(pairs, agents * parts);
+        let pairs = contact_pairs(agents);
+        w.narrow_phase.reserve_contact_pairs(pairs, agents * parts, 1 + agents * parts);
         w.pipeline.reserve_pair_events(2 * pairs);
+        w.pipeline.reserve_contact_manifolds(pairs);
+        w.pipeline.reserve_joints(agents * parts, agents * (parts - 1));
         let colliders = 1 + agents * parts;
         let handles: Vec<_> = w.colliders.iter().map(|(h, _)| h).collect();
         w.broad_phase.reserve_pairs(pairs, colliders * colliders / 2, handles, 1 + (agents - 1) * parts + parts);
@@ -515,7 +578,7 @@ impl World {
     /// Advance every agent by `dt` seconds toward `targets`, writing the simulated poses into
     /// `out`. Runs `max(1, round(dt · physics_hz))` physics steps with targets interpolated from
     /// the previous tick's. On error nothing changes (world and `out` untouched). Does not
-    /// allocate once the world has warmed up (its first ticks size the physics solver's buffers).
+    /// allocate (a world made by [`World::new`]).
     pub fn step(&mut self, targets: &Targets<'_>, dt: f32, out: &mut PoseOut<'_>) -> Result<()> {
         if !dt.is_finite() {
             return Err(Error::NonFinite(format!("tick dt is {dt}")));

@@ -190,7 +190,7 @@ pub fn write_doc(doc: &Path, data: &Path, fps: f32) -> Result<()> {
         let (dm, bm) = (d.quantile(0.5), b.quantile(0.5));
         let _ = writeln!(md, "| {n} | {dm:.3} | {:.3} | {bm:.3} | {:.2}× |", d.quantile(0.99), dm / bm);
     }
-    let _ = writeln!(md, "\nHeap allocations per tick once a world has warmed up: none. `cargo test --release --test tracker_alloc` counts them over 500 ticks of two agents and 300 of four (contacts between them, rotation and position targets, state get/set, a recovery from a 10 m teleport); the patches to the vendored rapier3d and parry3d that make it so are listed in `third_party/README.md`.");
+    let _ = writeln!(md, "\nHeap allocations per tick: none, from the first tick of a world (all memory is allocated when it is created). `cargo test --release --test tracker_alloc` counts them over the first 600 ticks of two agents and 400 of four (contacts between them, rotation and position targets, state get/set, a recovery from a 10 m teleport); the patches to the vendored rapier3d and parry3d that make it so are listed in `third_party/README.md`.");
     let _ = writeln!(md, "\nPer clip: each clean pair mapped alone on one thread, one after another, median of 3 runs (clip seconds per wall second of `map_clip`: simulation, output IK, smoothing and foot locking), default vs 8 × 1 in the same run. The realtime column of the tables above is lower because there the clips ran in parallel on all cores.\n\n| clip | seconds | × real time (default) | × real time (8 × 1) | time ratio |\n|---|---|---|---|---|");
     for (((a, _, t, _), c), (d, b)) in PAIRS.iter().zip(&clean).zip(&solo) {
         let _ = writeln!(md, "| {a}_{t} | {:.1} | {d:.0}× | {b:.0}× | {:.2}× |", c.duration(), b / d);
