@@ -384,8 +384,8 @@ impl World {
             w.place(a, &pose);
         }
         // Every contact pair the scene can have (each part with the ground, each part with each
-        // part of every other agent) is allocated now, so contacts that start and stop during a
-        // tick do not allocate (our rapier patch, third_party/README.md).
+        // part of every other agent; at most MAX_RESERVED_PAIRS) is allocated now, so contacts
+        // that start and stop during a tick do not allocate (third_party/README.md).
         let parts = NUM_JOINTS;
         let pairs = contact_pairs(agents);
         w.narrow_phase.reserve_contact_pairs(pairs, agents * parts, 1 + agents * parts);
